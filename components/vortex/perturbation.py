@@ -9,8 +9,11 @@ its exact analytic velocity. The velocity that convects V (DESIGN.md section 3, 
 with v_ext the external (wake) velocity received on the exchange lattice. The undisturbed vortex
 solves Eq. 15 exactly under u0 = -mu x_hat + v0: its self-induced velocity is azimuthal, so
 v0 . grad omega0 = omega0 . grad v0 = 0, and the free stream only translates it rigidly by the
-free-stream component normal to its axis (zero for the paper's axis along the flight path).
-Subtracting that exact solution from Eq. 15 leaves, with no approximation,
+free-stream component normal to its axis (zero for the paper's axis along the flight path); it
+stays exact when it also translates at any uniform velocity U normal to its axis, under
+-mu x_hat + U + v0 (the component chooses U, docs/vortex.md "Reference motion", and passes
+v_ext - U as the external velocity). Subtracting that exact solution from Eq. 15 leaves, with no
+approximation,
 
     d delta/dt + u . grad delta - delta . grad u = Q,
     Q = -(u' . grad omega0 - omega0 . grad u')                                      (P)
@@ -44,6 +47,8 @@ velocity of the missing displacement dipole elsewhere; see docs/vortex.md.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from components.vortex import profiles
@@ -71,33 +76,47 @@ def gauss_offsets(h: float, nq: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * h * x, 0.5 * w
 
 
-def cell_average_profile(grid, axis_point, axis, f, nq: int = 4) -> np.ndarray:
+def _centre_axes(grid, thin: int | None) -> list[np.ndarray]:
+    """Cell-centre coordinates along each grid axis; along ``thin`` only the first (a profile
+    f(r) about an axis parallel to grid axis ``thin`` does not vary along it)."""
+    ax = [grid.axis_centres(d) for d in range(3)]
+    if thin is not None:
+        ax[thin] = ax[thin][:1]
+    return ax
+
+
+def cell_average_profile(grid, axis_point, axis, f, nq: int = 4,
+                         thin: int | None = None) -> np.ndarray:
     """Cell averages of f(r) (r the distance from the axis) over every cell, (nx, ny, nz), by
     nq^3-point Gauss quadrature (the profiles are continuous; McCormick's vorticity has a kink at
-    r = 0.60653 r_c, where the quadrature is first order in the kink cell only)."""
+    r = 0.60653 r_c, where the quadrature is first order in the kink cell only).
+    thin: a grid axis parallel to the vortex axis; the result then has one cell along it."""
     off, wts = gauss_offsets(grid.h, nq)
-    ax = [grid.axis_centres(d) for d in range(3)]
-    out = np.zeros(grid.shape)
+    ax = _centre_axes(grid, thin)
+    # Gauss points of every cell along each axis, (n_d, nq); the y-z points are vectorised and
+    # the x offsets looped, to keep the temporaries at nq^2 times the grid
+    yq, zq = (ax[1][:, None] + off).ravel(), (ax[2][:, None] + off).ravel()
+    out = np.zeros([a.size for a in ax])
     for a, wa in zip(off, wts):
-        for b, wb in zip(off, wts):
-            for c, wc in zip(off, wts):
-                pts = np.stack(np.meshgrid(ax[0] + a, ax[1] + b, ax[2] + c, indexing="ij"), -1)
-                _, r = radial_frame(pts, axis_point, axis)
-                out += (wa * wb * wc) * f(r)
+        pts = np.stack(np.meshgrid(ax[0] + a, yq, zq, indexing="ij"), -1)
+        _, r = radial_frame(pts, axis_point, axis)
+        fr = f(r).reshape(ax[0].size, ax[1].size, nq, ax[2].size, nq)
+        out += wa * np.einsum("ijakb,a,b->ijk", fr, wts, wts, optimize=True)
     return out
 
 
-def face_difference_profile(grid, axis_point, axis, f, d: int, nq: int = 4) -> np.ndarray:
+def face_difference_profile(grid, axis_point, axis, f, d: int, nq: int = 4,
+                            thin: int | None = None) -> np.ndarray:
     """(F_{i+1/2} - F_{i-1/2}) / h along direction d, F the average of f(r) over the cell faces
     normal to d: by the divergence theorem this is the exact cell average of d f / d x_d (up to
-    the nq^2-point face quadrature), (nx, ny, nz)."""
+    the nq^2-point face quadrature), (nx, ny, nz); thin as in cell_average_profile."""
+    ax = _centre_axes(grid, thin)
+    if d == thin:
+        return np.zeros([a.size for a in ax])
     off, wts = gauss_offsets(grid.h, nq)
-    ax = [grid.axis_centres(k) for k in range(3)]
     ax[d] = grid.origin[d] + grid.h * np.arange(grid.shape[d] + 1)
     others = [k for k in range(3) if k != d]
-    shape = list(grid.shape)
-    shape[d] += 1
-    face = np.zeros(shape)
+    face = np.zeros([a.size for a in ax])
     for a, wa in zip(off, wts):
         for b, wb in zip(off, wts):
             axes = list(ax)
@@ -146,33 +165,74 @@ class PerturbationSolver:
         #: skip the arithmetic when delta = 0 and u' = 0 (the exact steady state of (P));
         #: tests switch it off to show that the discrete scheme itself keeps delta = 0
         self.steady_shortcut = True
-        self._cache_key = None
-        self._cache: dict = {}
+        self._cache: OrderedDict = OrderedDict()
 
     # -- the undisturbed vortex on the grid ---------------------------------------------------
     def _undisturbed(self, axis_point: np.ndarray) -> dict:
         """Cell averages of omega(r) and of its gradient, and v0 at cell centres, for the
-        undisturbed axis through axis_point (cached: the axis only moves if it is inclined to
-        the free stream)."""
+        undisturbed axis through axis_point. Cached for the last few axis points: the axis moves
+        when it is inclined to the free stream or translates with the external flow, and a
+        sub-step asks for its start, middle and end. For an axis along a grid direction the
+        fields do not vary along it: one plane of cells is computed and broadcast (read-only
+        views), 30 times cheaper on V's default grid."""
         key = tuple(np.round(np.asarray(axis_point, dtype=float), 15))
-        if self._cache_key != key:
-            f = self.profile.vorticity
-            g = self.grid
-            pts = self.centres.reshape(-1, 3)
-            v0 = profiles.vortex_velocity(pts, self.profile, self.sense, axis_point, self.axis)
-            self._cache = {
-                "w": cell_average_profile(g, axis_point, self.axis, f, self.nq),
-                "dw": [face_difference_profile(g, axis_point, self.axis, f, d, self.nq)
-                       for d in range(3)],
-                "v0": np.ascontiguousarray(v0.T.reshape(3, *g.shape)),
-            }
-            self._cache_key = key
-        return self._cache
+        cached = self._cache.get(key)
+        if cached is not None:
+            self._cache.move_to_end(key)
+            return cached
+        f = self.profile.vorticity
+        g = self.grid
+        aligned = np.flatnonzero(np.abs(self.axis) == 1.0)
+        thin = int(aligned[0]) if aligned.size else None
+        ax = _centre_axes(g, thin)
+        pts = np.stack(np.meshgrid(*ax, indexing="ij"), -1).reshape(-1, 3)
+        v0 = profiles.vortex_velocity(pts, self.profile, self.sense, axis_point, self.axis)
+        plane = [a.size for a in ax]
+        entry = {
+            "thin": thin,
+            "w": np.broadcast_to(cell_average_profile(g, axis_point, self.axis, f, self.nq,
+                                                      thin), g.shape),
+            "dw": [np.broadcast_to(face_difference_profile(g, axis_point, self.axis, f, d,
+                                                           self.nq, thin), g.shape)
+                   for d in range(3)],
+            "v0": np.broadcast_to(v0.T.reshape(3, *plane), (3, *g.shape)),
+        }
+        self._cache[key] = entry
+        if len(self._cache) > 6:
+            self._cache.popitem(last=False)
+        return entry
 
     def omega0(self, axis_point: np.ndarray) -> np.ndarray:
         """Cell averages of the undisturbed vorticity -s a omega(r), (3, nx, ny, nz)."""
         w = -self.sense * self._undisturbed(axis_point)["w"]
         return np.einsum("c,ijk->cijk", self.axis, w)
+
+    def end_weights(self, axis_point: np.ndarray, window: float) -> np.ndarray:
+        """Weights of the cells at the two ends of the core inside the grid, (nx, ny, nz): the
+        cell-average vorticity omega(r) of the undisturbed core times the radial window
+        cos^2(pi r / (2 window)) (zero beyond r = window), kept only where the axial
+        coordinate s = (x - axis_point) . a lies within two cells of the smallest or the
+        largest s that the core reaches in the grid, i.e. where the axis leaves the grid. Each
+        end carries half of the total weight, so that two ends seeing different velocities count
+        alike even if the grid cuts them unequally."""
+        und = self._undisturbed(axis_point)
+        pts = np.moveaxis(self.grid.centres(), 0, -1)
+        x_perp, r = radial_frame(pts, axis_point, self.axis)
+        s = (pts - axis_point) @ self.axis
+        win = np.where(r < window, np.cos(0.5 * np.pi * np.minimum(r / window, 1.0)) ** 2, 0.0)
+        core = win > 0.0
+        if not np.any(core):
+            raise ValueError("PerturbationSolver.end_weights: the core window "
+                             f"({window:.3g} R) around the axis through "
+                             f"{np.round(axis_point, 4).tolist()} holds no cell of the grid")
+        weights = np.abs(und["w"]) * win
+        s_lo, s_hi = float(s[core].min()), float(s[core].max())
+        out = np.zeros(self.grid.shape)
+        reach = 2.0 * self.grid.h
+        for end in (s <= s_lo + reach, s >= s_hi - reach):
+            w_end = np.where(end, weights, 0.0)
+            out += w_end / float(w_end.sum())
+        return 0.5 * out
 
     def v0(self, axis_point: np.ndarray) -> np.ndarray:
         """v0 at the cell centres (a copy), (3, nx, ny, nz)."""
@@ -260,33 +320,45 @@ def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: floa
     (Point values at cell centres, with a core of only 3 cells at h = 0.15, lock the centroid to
     the grid: a displacement of 0.02 reads as 0.017. Cell averages with the integrated window
     read within 1.2 % at 0.02 and 0.2 % beyond 0.05; see docs/vortex.md.)
-    The window is re-centred on the running centroid until it moves less than tol, so for an
-    axisymmetric core the fixed point is its centre (a window centred elsewhere would pull the
-    centroid towards its own centre, since Eq. 21's 1/r^2 tail would be cut asymmetrically).
+    The window is re-centred on the running centroid (Aitken-extrapolated) until it moves less
+    than tol, so for an axisymmetric core the fixed point is its centre (a window centred
+    elsewhere would pull the centroid towards its own centre, since Eq. 21's 1/r^2 tail would be
+    cut asymmetrically).
     sign: makes sign * omega_axial positive in the core (-s for the x component of a vortex of
     sense s along +x).
     Returns (y_c, z_c); NaN if the window holds no vorticity of the expected sign.
     """
     off, wts = gauss_offsets(h, nq)
     yc, zc = float(guess[0]), float(guess[1])
-    w_field = sign * omega_axial
+    w_field = sign * np.asarray(omega_axial, dtype=float)
+    yq = ys[:, None] + off[None, :]  # Gauss points of each cell, (ny, nq) and (nz, nq)
+    zq = zs[:, None] + off[None, :]
+    wq = wts[:, None, None, None] * wts[None, None, None, :]  # (nq, 1, 1, nq) -> broadcast
+    reach = window + h  # cells farther than this from the centre, along y or z, see no window
+    previous = None
     for _ in range(iterations):
-        den = num_y = num_z = 0.0
-        for a, wa in zip(off, wts):
-            dy = ys + a - yc
-            for b, wb in zip(off, wts):
-                dz = zs + b - zc
-                r = np.hypot(dy[:, None], dz[None, :])
-                win = np.cos(0.5 * np.pi * np.minimum(r / window, 1.0)) ** 2
-                m = (wa * wb) * win * w_field
-                den += float(m.sum())
-                num_y += float((m * dy[:, None]).sum())
-                num_z += float((m * dz[None, :]).sum())
+        jy = np.flatnonzero(np.abs(ys - yc) < reach)
+        kz = np.flatnonzero(np.abs(zs - zc) < reach)
+        dy = (yq[jy] - yc)[:, :, None, None]  # (nj, nq, 1, 1)
+        dz = (zq[kz] - zc)[None, None, :, :]  # (1, 1, nk, nq)
+        r = np.sqrt(dy * dy + dz * dz)
+        win = np.cos(0.5 * np.pi * np.minimum(r / window, 1.0)) ** 2
+        m = win * wq.reshape(1, nq, 1, nq) * w_field[np.ix_(jy, kz)][:, None, :, None]
+        den = float(m.sum())
         if not den > 0.0:
             return float("nan"), float("nan")
-        step_y, step_z = num_y / den, num_z / den
-        yc += step_y
-        zc += step_z
+        step_y = float((m * dy).sum()) / den
+        step_z = float((m * dz).sum()) / den
         if np.hypot(step_y, step_z) < tol:
             break
+        # the plain re-centring contracts linearly, by kappa ~ 0.5 a pass for Eq. 21 and this
+        # window: Aitken's extrapolation (kappa from successive steps) converges in a few passes
+        kappa = 0.0
+        if previous is not None:
+            prev2 = previous[0] ** 2 + previous[1] ** 2
+            kappa = (step_y * previous[0] + step_z * previous[1]) / prev2 if prev2 > 0 else 0.0
+        previous = (step_y, step_z)
+        gain = 1.0 / (1.0 - kappa) if 0.0 < kappa < 0.9 else 1.0
+        yc += gain * step_y
+        zc += gain * step_z
     return yc, zc
