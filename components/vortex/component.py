@@ -14,7 +14,10 @@ Modes:
   the paper's vortex aligned with the flight path.
 - free (level 0, Eq. 16): delta evolves on V's own grid by the perturbation form of Eq. 15
   (components.vortex.perturbation), convected by -mu x_hat + v0 + v(delta) + v_ext, with v_ext
-  the wake velocity received on the exchange lattice, interpolated to V's grid.
+  the wake velocity received on the exchange lattice, interpolated to V's grid. The reference
+  vortex omega0 translates with v_ext where its axis leaves V's grid (reference_motion =
+  'ends'), which sets how the vortex outside the grid moves and makes a uniform v_ext an exact
+  rigid translation (docs/vortex.md, "Reference motion").
 
 Outputs after do_step(t, dt) describe t + dt: v_probe at the probe_x inputs (which A publishes
 for t + dt), v_lattice at the exchange-lattice nodes, and core_y/core_z, the centre of the core
@@ -37,6 +40,7 @@ from components.wake.grid import ExchangeLatticeConfig, Grid
 from components.wake.transport import LIMITERS
 
 SENSES = {"positive": 1, "negative": -1}
+REFERENCE_MOTIONS = ("ends", "fixed")
 
 
 @dataclass
@@ -56,6 +60,13 @@ class VortexConfig(ExchangeLatticeConfig):
     frozen: bool = param(True, "1", "True: levels 1-3, v(omega_V) is Eq. 21 for all time; "
                          "False: level 0, the vortex evolves by Eq. 15")
     mu: float = param(0.0, "OmegaR", "advance ratio; the free stream is (-mu, 0, 0)")
+    reference_motion: str = param(
+        "ends", "1", "free mode: 'ends' translates the undisturbed reference vortex with the "
+        "external velocity normal to its axis where the axis leaves V's grid (core-weighted "
+        "mean over the last two cells at each end), so the vortex outside the grid moves as it "
+        "does at the grid's ends and a uniform external flow translates the whole vortex "
+        "(Galilean invariance); 'fixed' keeps the reference where the free stream alone takes "
+        "it, so the vortex outside V's grid never moves", choices=REFERENCE_MOTIONS)
     grid_x0: float = param(-3.0, "R", "V's grid: low corner of cell (0, 0, 0), x")
     grid_y0: float = param(-1.65, "R", "V's grid: low corner, y")
     grid_z0: float = param(-2.55, "R", "V's grid: low corner, z")
@@ -165,13 +176,17 @@ class VortexComponent(Component):
         self.solver: PerturbationSolver | None = None
         self.t = 0.0
         self.delta: np.ndarray | None = None
+        self.offset = np.zeros(3)
         self.n_substeps = 0
         self._v_delta: np.ndarray | None = None
         self._initialized = False
 
     # -- the undisturbed vortex ----------------------------------------------------------------
     def axis_point(self, t: float) -> np.ndarray:
-        return self.axis_point0 + self.drift * t
+        """A point of the undisturbed (reference) axis at time t, for t within the last step:
+        carried by the free stream from axis_point0, plus the translation with the external
+        flow accumulated up to the current time (reference_motion = 'ends')."""
+        return self.axis_point0 + self.drift * t + self.offset
 
     def undisturbed_velocity(self, points: np.ndarray, t: float) -> np.ndarray:
         """v0 (Eq. 21 about the undisturbed axis at time t) at points (n, 3)."""
@@ -201,6 +216,7 @@ class VortexComponent(Component):
         self.t = float(t0)
         self.n_substeps = 0
         self.step_count = 0
+        self.offset = np.zeros(3)
         if not self.config.frozen:
             if self.solver is None:
                 self.solver = self._build_solver()
@@ -218,14 +234,21 @@ class VortexComponent(Component):
         self.check_inputs_finite(t)
         if not self.config.frozen:
             u_ext = self._external_on_grid()
-            self.delta, n = self.solver.advance(self.delta, u_ext, self.axis_point0, self.drift,
+            u_ref = self.reference_velocity(u_ext)
+            if u_ext is not None and np.any(u_ref):
+                u_ext = u_ext - u_ref[:, None, None, None]
+            # the reference axis passes through p(t) = p(t_n) + (drift + u_ref)(t - t_n)
+            p_start = self.axis_point(float(t)) - (self.drift + u_ref) * float(t)
+            self.delta, n = self.solver.advance(self.delta, u_ext, p_start, self.drift + u_ref,
                                                 float(t), float(dt), self.config.mu)
+            self.offset = self.offset + u_ref * float(dt)
             self.n_substeps += n
             self._v_delta = None
             if not np.all(np.isfinite(self.delta)):
                 raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: the vorticity "
                                      f"perturbation became non-finite (dt={dt!r}, cfl="
                                      f"{self.config.cfl})")
+            self._check_core_inside(float(t) + float(dt))
         self.t = float(t) + float(dt)
         self._update_outputs()
         self.step_count += 1
@@ -233,6 +256,39 @@ class VortexComponent(Component):
         if c.snapshot_dir and c.snapshot_every > 0 and self.step_count % c.snapshot_every == 0:
             os.makedirs(c.snapshot_dir, exist_ok=True)
             self.snapshot(os.path.join(c.snapshot_dir, f"vortex_{self.step_count:06d}.vti"))
+
+    def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:
+        """Velocity of the reference vortex over the coming step. reference_motion = 'ends':
+        the mean of the external velocity u_ext (3, nx, ny, nz) over the two ends of the core
+        inside V's grid, weighted by the undisturbed core's vorticity within the core window
+        (perturbation.PerturbationSolver.end_weights), less its component along the axis (which
+        does not move a straight vortex). A uniform u_ext is returned exactly, whatever the
+        weights. Zero if there is no external velocity or the reference is 'fixed'."""
+        if u_ext is None or self.config.reference_motion == "fixed":
+            return np.zeros(3)
+        weights = self.solver.end_weights(self.axis_point(self.t),
+                                          self.config.core_window * self.config.rc)
+        total = float(weights.sum())
+        u = np.array([float(np.sum(weights * u_ext[c])) for c in range(3)]) / total
+        return u - (u @ self.axis) * self.axis
+
+    def _check_core_inside(self, t: float) -> None:
+        """The reference axis must keep the core window inside V's grid cross-section, where
+        delta can answer and the core centroid can be measured."""
+        if abs(self.axis[0]) < 1e-12:
+            return
+        cy, cz = self.undisturbed_core(t)
+        window = self.config.core_window * self.config.rc
+        g = self.grid
+        for name, c, d in (("y", cy, 1), ("z", cz, 2)):
+            lo, hi = g.lower[d] + window, g.upper[d] - window
+            if np.any(c < lo) or np.any(c > hi):
+                raise ComponentError(
+                    f"{self.kind}.do_step at t={t:.6g}: the vortex has moved to {name} = "
+                    f"{np.round(c, 4).tolist()} R at x = {np.round(self.station_x, 4).tolist()}, "
+                    f"closer than the core window ({window:.3g} R) to V's grid edges "
+                    f"[{g.lower[d]:.4g}, {g.upper[d]:.4g}] R; enlarge V's grid in {name} "
+                    f"(grid_{name}0, grid_n{name}) or shorten the run")
 
     def _external_on_grid(self) -> np.ndarray | None:
         v_ext = self.inputs["v_ext"]
@@ -296,6 +352,7 @@ class VortexComponent(Component):
             "n_substeps": self.n_substeps,
             "step_count": getattr(self, "step_count", 0),
             "delta": None if self.delta is None else self.delta.copy(),
+            "offset": self.offset.copy(),
             "core_guess": (self.core_guess[0].copy(), self.core_guess[1].copy()),
             "outputs": {k: v.copy() for k, v in self.outputs.items()},
             "initialized": self._initialized,
@@ -306,6 +363,7 @@ class VortexComponent(Component):
         self.n_substeps = int(state["n_substeps"])
         self.step_count = int(state.get("step_count", 0))
         self.delta = None if state["delta"] is None else np.array(state["delta"], dtype=float)
+        self.offset = np.array(state.get("offset", np.zeros(3)), dtype=float)
         self._v_delta = None
         if self.delta is not None and self.solver is None:
             self.solver = self._build_solver()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.common import ComponentError
 from components.vortex import VortexComponent, VortexConfig, profiles
 from components.vortex.perturbation import cell_average_profile
 
@@ -64,26 +65,61 @@ def test_discrete_scheme_itself_keeps_the_undisturbed_vortex():
     assert np.max(np.abs(comp.delta)) == 0.0
 
 
-def _cross_flow_component(u_perp: float, sense: str = "positive"):
+def _cross_flow_component(u_ext, sense: str = "positive", reference_motion: str = "ends"):
     # A cube of side 4.8 around the vortex at h = 0.15 (V's default spacing), the exchange
-    # lattice covering every cell, mu = 0.05 along the axis, uniform v_ext = (0, 0, u_perp).
+    # lattice covering every cell, mu = 0.05 along the axis; u_ext: the external velocity, a
+    # 3-vector (uniform) or a function of the lattice nodes (n, 3) -> (n, 3).
     cfg = VortexConfig(sense=sense, frozen=False, mu=0.05, grid_x0=-2.4, grid_y0=-2.4, grid_z0=-2.4,
                        grid_h=0.15, grid_nx=32, grid_ny=32, grid_nz=32, lattice_origin_x=-2.5,
                        lattice_origin_y=-2.5, lattice_origin_z=-2.5, lattice_spacing=0.5,
-                       lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=20)
+                       lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=20,
+                       reference_motion=reference_motion)
     comp = VortexComponent(cfg)
     comp.inputs["probe_x"][:] = disc_probes(cfg.n_probes).ravel()
     comp.initialize(0.0)
-    comp.inputs["v_ext"][2::3] = u_perp
+    nodes = comp.lattice_nodes
+    values = u_ext(nodes) if callable(u_ext) else np.tile(np.asarray(u_ext, float), (len(nodes), 1))
+    comp.inputs["v_ext"][:] = values.ravel()
     return comp
 
 
-def test_uniform_cross_flow_translates_the_core():
-    # Exact: omega0(x - u t), the core moves at u = (0, 0, 0.02). Measured at the middle
-    # station x = 0 after t = 2: z 0.0395 (-1.2 %), y 0.00046 (1.1 % of u t); the error grows
-    # with t because the vortex outside the grid is not displaced (docs/vortex.md).
+def test_uniform_cross_flow_translates_the_whole_vortex():
+    # Exact (Galilean invariance): in a uniform cross-flow u the solution is the rigid
+    # translation omega0(x - u t) of the whole infinite vortex. V's reference vortex translates
+    # with the external velocity where the axis leaves the grid, for a uniform field u itself, so
+    # the perturbation equation sees u' = 0 and delta stays 0 to round-off: the core moves at u
+    # at every station, the far field is the translated undisturbed vortex, and the disc sees
+    # Eq. 21 about the translated axis. Five revolutions, oblique u = (0, 0.012, 0.016)
+    # (|u| = 0.02, the displacement 0.63 R = 1.4 r_c).
+    u = np.array([0.0, 0.012, 0.016])
+    t_end, n_macro = 10.0 * np.pi, 20
+    comp = _cross_flow_component(u)
+    for n in range(n_macro):
+        comp.do_step(n * t_end / n_macro, t_end / n_macro)
+    d = u * t_end
+    moved = np.stack([comp.outputs["core_y"], comp.outputs["core_z"]], axis=1)
+    # brief: within 2 % of u t, as a vector. What is left is the centroid estimate itself on
+    # cell averages at h = 0.15 (docs/vortex.md: within 0.2 % beyond 0.05 R), measured 0.024 %.
+    err = np.linalg.norm(moved - d[1:], axis=1) / np.linalg.norm(d)
+    assert np.all(err <= 0.002), err
+    np.testing.assert_allclose(comp.axis_point(comp.t)[1:], d[1:], rtol=1e-12)
+    # far field and everywhere else: delta is round-off (scale: peak omega0 = 0.26)
+    assert np.max(np.abs(comp.delta)) < 1e-14
+    prof = profiles.make_profile("mccormick", RC, VC)
+    expect = profiles.vortex_velocity(comp.inputs["probe_x"].reshape(-1, 3), prof, 1, d)
+    np.testing.assert_allclose(comp.outputs["v_probe"].reshape(-1, 3), expect, rtol=0,
+                               atol=1e-15)
+
+
+def test_uniform_cross_flow_with_a_fixed_reference_moves_the_core_through_delta():
+    # reference_motion = "fixed": the reference stays, delta must carry the whole displacement
+    # (the perturbation source Q, WAF transport of delta and the midpoint predictor), which
+    # tests the solver that carries every non-uniform displacement. Exact: omega0(x - u t),
+    # u = (0, 0, 0.02), but the vortex outside the grid is not displaced, which bends the core
+    # sideways at a rate growing like t (docs/vortex.md); short run, t = 2. Measured at the
+    # middle station x = 0: z 0.0395 (-1.2 %), y 0.00046 (1.1 % of u t).
     u_perp, t_end = 0.02, 2.0
-    comp = _cross_flow_component(u_perp)
+    comp = _cross_flow_component([0.0, 0.0, u_perp], reference_motion="fixed")
     comp.do_step(0.0, t_end)
     mid = int(np.argmin(np.abs(comp.station_x)))
     assert comp.station_x[mid] == pytest.approx(0.0, abs=1e-12)
@@ -100,7 +136,7 @@ def test_uniform_cross_flow_translates_the_core():
     prof = profiles.make_profile("mccormick", RC, VC)
     d = np.array([0.0, 0.0, u_perp * t_end])
     axis = np.array([1.0, 0.0, 0.0])
-    w_now = comp.solver.omega0(np.zeros(3)) + comp.delta
+    w_now = comp.solver.omega0(comp.axis_point(comp.t)) + comp.delta
     w_disp = -cell_average_profile(g, d, axis, prof.vorticity)
     w_und = -cell_average_profile(g, np.zeros(3), axis, prof.vorticity)
     cen = np.moveaxis(g.centres(), 0, -1)
@@ -111,6 +147,41 @@ def test_uniform_cross_flow_translates_the_core():
     bound = np.max(np.abs(w_disp - w_und)[boundary])
     assert np.max(np.abs(w_now[0] - w_disp)[far]) <= bound
     assert np.max(np.abs(w_now[1:, far])) <= bound
+
+
+def test_reference_velocity_is_the_external_velocity_where_the_vortex_leaves_the_grid():
+    comp = _cross_flow_component([0.003, 0.012, -0.016])
+    u_grid = comp._external_on_grid()
+    # uniform: returned exactly, less the axial part (it does not move a straight vortex)
+    np.testing.assert_allclose(comp.reference_velocity(u_grid), [0.0, 0.012, -0.016],
+                               rtol=1e-14)
+    cen = np.moveaxis(comp.grid.centres(), 0, -1)
+    x, y = cen[..., 0], cen[..., 1]
+    field = np.zeros((3, *comp.grid.shape))
+    # odd about the axis (u_z = y): zero core-weighted mean; confined beyond the core window
+    # (|y| > 2 r_c) or to the middle of the grid (|x| < 2, the ends are the last two cells,
+    # |x| > 2.1): the reference does not move
+    for u_z in (y, np.where(np.abs(y) > 2.0 * RC + 0.15, 0.05, 0.0),
+                np.where(np.abs(x) < 2.0, 0.05, 0.0)):
+        field[2] = u_z
+        assert np.max(np.abs(comp.reference_velocity(field))) < 1e-15  # round-off of |y| <= 2.4
+    # one end only: each end counts for half
+    field[2] = np.where(x > 2.0, 0.05, 0.0)
+    np.testing.assert_allclose(comp.reference_velocity(field), [0.0, 0.0, 0.025], rtol=1e-14)
+    assert np.all(comp.reference_velocity(None) == 0.0)
+    comp.config.reference_motion = "fixed"
+    assert np.all(comp.reference_velocity(u_grid) == 0.0)
+
+
+def test_vortex_leaving_the_grid_is_an_error_naming_the_position():
+    # the core window must stay inside V's grid cross-section, where delta and the centroid
+    # live: u_z = 0.05 takes the axis to z = 1.5 at t = 30, still 0.9 R = 2 r_c (the window)
+    # below the top z = 2.4, and to z = 1.75 at t = 35, which is refused
+    comp = _cross_flow_component([0.0, 0.0, 0.05])
+    where = r"t=35: .* moved to z = \[1\.75, 1\.75, 1\.75\] R.*grid_nz"
+    with pytest.raises(ComponentError, match=where):
+        for n in range(8):
+            comp.do_step(5.0 * n, 5.0)
 
 
 def outside_velocity(lower, upper, d: float, probes: np.ndarray) -> np.ndarray:
@@ -169,17 +240,24 @@ def test_truncation_of_the_ln_r_circulation_over_the_disc():
 
 def test_free_negative_vortex_is_the_mirror_of_the_positive():
     # Reflection y -> -y maps a positive vortex along x onto a negative one and leaves the
-    # cross-flow (0, 0, u) and the cube grid (symmetric about y = 0) unchanged; the scheme has
+    # cross-flow (0, 0, u(x)) and the cube grid (symmetric about y = 0) unchanged; the scheme has
     # no preferred y direction, so the negative core's path is the mirror image of the positive
-    # one to round-off, and the disc velocities are mirrored.
+    # one to round-off, and the disc velocities are mirrored. The cross-flow varies along the
+    # axis, so delta carries the bending around the reference's mean translation.
+    def bending(nodes):
+        u = np.zeros_like(nodes)
+        u[:, 2] = 0.02 * (1.0 + 0.5 * np.sin(np.pi * nodes[:, 0] / 2.4))
+        return u
+
     out = {}
     for sense in ("positive", "negative"):
-        comp = _cross_flow_component(0.02, sense)
+        comp = _cross_flow_component(bending, sense)
         pts = comp.inputs["probe_x"].reshape(-1, 3)
         pts[1::2] = pts[0::2] * np.array([1.0, -1.0, 1.0])  # mirrored pairs of probes
         comp.do_step(0.0, 2.0)
         out[sense] = (comp.outputs["core_y"].copy(), comp.outputs["core_z"].copy(),
                       comp.outputs["v_probe"].reshape(-1, 3).copy())
+        assert np.max(np.abs(comp.delta)) > 1e-3  # delta carries the bending
     (yp, zp, vp), (yn, zn, vn) = out["positive"], out["negative"]
     np.testing.assert_allclose(yn, -yp, rtol=0, atol=1e-12)
     np.testing.assert_allclose(zn, zp, rtol=0, atol=1e-12)
@@ -187,3 +265,4 @@ def test_free_negative_vortex_is_the_mirror_of_the_positive():
     # v_neg at a point = mirror of v_pos at the mirrored point
     np.testing.assert_allclose(vn[0::2], vp[1::2] * flip, rtol=0, atol=1e-12)
     assert zp[1] > 0.0 and abs(yp[1]) > 0.0  # it did move
+    assert zp[2] > zp[1] > zp[0]  # and bent: the cross-flow grows with x
