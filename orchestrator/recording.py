@@ -12,7 +12,11 @@ Summary of a case, all relative to the trimmed state (means over the last trim r
   window (CT relative to the trimmed CT);
 - settled: True when the per-revolution means over the window stay within the trim tolerances
   (std of per-revolution means of CT/CT_trim below ``settle_tol_ct`` and of each flap
-  coefficient below ``settle_tol_beta_deg``).
+  coefficient below ``settle_tol_beta_deg``);
+- vortex core (when V reports it): the displacement of the core centre at V's middle station
+  from where it was when the vortex was introduced, mean over the window (core_dy_R,
+  core_dz_R, in R) and standard deviation of its vertical part (var_core_dz_R). Zero for a
+  frozen vortex aligned with the flight path.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ import numpy as np
 SUMMARY_COLUMNS = [
     "graph", "level", "sense", "mu", "CT_trim", "theta0_deg", "theta1c_deg", "theta1s_deg",
     "dCT_over_CT", "dbeta0_deg", "dbeta1c_deg", "dbeta1s_deg",
-    "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg", "var_beta1s_deg", "settled",
+    "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg", "var_beta1s_deg",
+    "core_dy_R", "core_dz_R", "var_core_dz_R", "settled",
     "trim_converged", "trim_iterations", "window_revs", "filter_steps", "wall_s",
 ]
 
@@ -53,6 +58,8 @@ class Recorder:
         self.beta = np.zeros((capacity, n_blades))
         self.zeta = np.zeros((capacity, n_blades))
         self.core = np.zeros((capacity, 2, self.n_core))
+        #: core centres (y, z) when the vortex was introduced (``sample_core_origin``)
+        self.core0 = np.zeros((2, self.n_core))
 
     @staticmethod
     def rotor_ports() -> list[str]:
@@ -77,6 +84,18 @@ class Recorder:
             self.core[i, 0] = v["core_y"]
             self.core[i, 1] = v["core_z"]
         self.n += 1
+
+    def sample_core_origin(self, master) -> None:
+        """Record V's core centres as they are now (call right after the vortex is introduced):
+        the origin of the displacements in the summary and the plot."""
+        if self.vortex and self.vortex in master.nodes:
+            v = master.nodes[self.vortex].out_view
+            self.core0[0] = v["core_y"]
+            self.core0[1] = v["core_z"]
+
+    def core_displacement(self) -> np.ndarray:
+        """Core displacement from the origin, (n, 2, n_core): [:, 0] along y, [:, 1] along z."""
+        return self.core[:self.n] - self.core0[None]
 
     def channel(self, name: str) -> np.ndarray:
         return self.scalars[:self.n, self.SCALARS.index(name)]
@@ -169,6 +188,13 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
     out["settle_criterion"] = (f"std over the window of per-revolution means: CT/CT_trim < "
                                f"{settle_tol_ct}, beta0/1c/1s < {settle_tol_beta_deg} deg")
     out["per_rev_std"] = rev_std
+    if rec.n_core:
+        mid = rec.n_core // 2
+        d = rec.core_displacement()[w0:w1, :, mid]
+        out["core_dy_R"] = float(d[:, 0].mean())
+        out["core_dz_R"] = float(d[:, 1].mean())
+        out["var_core_dz_R"] = float(d[:, 1].std())
+        out["core_station"] = f"V's core station {mid + 1} of {rec.n_core} (the middle one)"
     return out
 
 
@@ -194,15 +220,17 @@ def write_json(path: Path, data) -> None:
 
 def format_summary_table(rows: list[dict]) -> str:
     head = (f"{'graph':<16}{'sense':<9}{'mu':>6}{'dCT/CT*':>10}{'db0':>8}{'db1c':>8}"
-            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8} settled")
+            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8}{'core_dz':>9} settled")
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(f"{r['graph']:<16}{r['sense']:<9}{r['mu']:>6.3f}{r['dCT_over_CT']:>10.4f}"
                      f"{r['dbeta0_deg']:>8.3f}{r['dbeta1c_deg']:>8.3f}{r['dbeta1s_deg']:>8.3f}"
-                     f"{r['var_CT_over_CT']:>8.4f}{r['var_beta1c_deg']:>8.3f} "
+                     f"{r['var_CT_over_CT']:>8.4f}{r['var_beta1c_deg']:>8.3f}"
+                     f"{r.get('core_dz_R', float('nan')):>9.3f} "
                      f"{'yes' if r['settled'] else 'no'}")
     lines.append("angles in degrees; d* = mean over the window minus trim; var* = std over the "
-                 "window after a moving average over one blade passage")
+                 "window after a moving average over one blade passage; core_dz = mean "
+                 "vertical displacement of the vortex core at V's middle station (R)")
     return "\n".join(lines)
 
 
@@ -214,15 +242,25 @@ def plot_history(path: Path, rec: Recorder, title: str, t_intro: float | None = 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    disp = rec.core_displacement() if rec.n_core else None
+    moving = disp is not None and bool(np.any(disp))
+    fig, axes = plt.subplots(3 if moving else 2, 1, figsize=(8, 8.5 if moving else 6),
+                             sharex=True)
     revs = rec.t[:rec.n] / (2 * np.pi)
     axes[0].plot(revs, rec.channel("CT"), lw=0.8)
     axes[0].set_ylabel("C_T")
     for name in ("beta0", "beta1c", "beta1s"):
         axes[1].plot(revs, np.degrees(rec.channel(name)), lw=0.8, label=name)
     axes[1].set_ylabel("flap (deg)")
-    axes[1].set_xlabel("revolutions")
     axes[1].legend(loc="best", fontsize=8)
+    if moving:
+        for k in range(rec.n_core):
+            line, = axes[2].plot(revs, disp[:, 1, k], lw=0.9, label=f"dz, station {k + 1}")
+            axes[2].plot(revs, disp[:, 0, k], lw=0.9, ls="--", color=line.get_color(),
+                         label=f"dy, station {k + 1}")
+        axes[2].set_ylabel("vortex core displacement (R)")
+        axes[2].legend(loc="best", fontsize=7, ncol=2)
+    axes[-1].set_xlabel("revolutions")
     if t_intro is not None:
         for ax in axes:
             ax.axvline(t_intro / (2 * np.pi), color="k", ls=":", lw=0.8)
@@ -241,15 +279,20 @@ def plot_summary(path: Path, rows: list[dict]) -> None:
     quantities = [("dCT_over_CT", "dCT/CT*"), ("dbeta0_deg", "dbeta0 (deg)"),
                   ("dbeta1c_deg", "dbeta1c (deg)"), ("dbeta1s_deg", "dbeta1s (deg)"),
                   ("var_CT_over_CT", "var CT/CT*"), ("var_beta1c_deg", "var beta1c (deg)")]
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6))
+    if any("core_dz_R" in r for r in rows):
+        quantities += [("core_dy_R", "core dy, middle station (R)"),
+                       ("core_dz_R", "core dz, middle station (R)"),
+                       ("var_core_dz_R", "var core dz (R)")]
+    n_rows = len(quantities) // 3
+    fig, axes = plt.subplots(n_rows, 3, figsize=(12, 3 * n_rows))
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r["graph"], r["sense"]), []).append(r)
     for ax, (key, label) in zip(axes.ravel(), quantities):
         for (g, s), rs in sorted(groups.items()):
             rs = sorted(rs, key=lambda r: r["mu"])
-            ax.plot([r["mu"] for r in rs], [r[key] for r in rs], "o-" if s == "positive"
-                    else "s--", ms=4, label=f"{g} {s}")
+            ax.plot([r["mu"] for r in rs], [r.get(key, np.nan) for r in rs],
+                    "o-" if s == "positive" else "s--", ms=4, label=f"{g} {s}")
         ax.set_xlabel("mu")
         ax.set_ylabel(label)
     axes[0, 0].legend(fontsize=7)

@@ -566,6 +566,7 @@ class Case:
         n_enc = (tm.settle_revs + tm.window_revs) * spr
         rec = Recorder(n_enc, self.rotor, self.n_blades(), self.vortex, self.n_core())
         m2.initialize(t_intro)
+        rec.sample_core_origin(m2)
         # components with a snapshot(path) method but no snapshot parameters (V) are written
         # once a revolution from here, in process only (an FMU's internals are not reachable)
         snap = []

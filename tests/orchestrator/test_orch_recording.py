@@ -64,3 +64,29 @@ def test_settled_when_steady():
     rec, trim, _ = synthetic(slow=0.0)
     s = summarize(rec, trim, 36, 36, 7)
     assert s["settled"] is True
+
+
+def test_core_displacement_summary_and_plots(tmp_path):
+    # V's middle station (2 of 3) sinks linearly, dz = -0.01 t, from z0 = 0.1 where the vortex
+    # was introduced, and sways dy = 0.02 sin(t): over the window of whole revolutions the mean
+    # of sin is 0 and the mean of t is the window's mid time.
+    from orchestrator.recording import format_summary_table, plot_history, plot_summary
+
+    spr, revs, nb = 36, 9, 3
+    rec, trim, t = synthetic(spr, revs, nb)
+    rec2 = Recorder(len(t), "A", nb, vortex="V", n_core=3)
+    rec2.n, rec2.t[:], rec2.scalars[:] = rec.n, rec.t, rec.scalars
+    rec2.core0[:] = [[0.0, 0.0, 0.0], [0.1, 0.1, 0.1]]
+    rec2.core[:, 0, 1] = 0.02 * np.sin(t)
+    rec2.core[:, 1, 1] = 0.1 - 0.01 * t
+    s = summarize(rec2, trim, spr, settle_steps=spr, window_revs=revs - 1)
+    tw = t[spr:]
+    assert s["core_dz_R"] == pytest.approx(-0.01 * tw.mean(), rel=1e-12)
+    assert s["core_dy_R"] == pytest.approx(0.0, abs=1e-12)
+    assert s["var_core_dz_R"] == pytest.approx(0.01 * tw.std(), rel=1e-12)
+    row = {"graph": "level0", "sense": "positive", "mu": 0.05, **s}
+    assert f"{s['core_dz_R']:.3f}" in format_summary_table([row])
+    plot_history(tmp_path / "h.png", rec2, "test", t_intro=0.0)
+    plot_summary(tmp_path / "s.png", [row, dict(row, mu=0.1)])
+    assert (tmp_path / "h.png").stat().st_size > 10_000
+    assert (tmp_path / "s.png").stat().st_size > 10_000
