@@ -203,6 +203,30 @@ def test_rotor_invalid_parameter_logged(session_factory, fmu_dir, name, value, n
     sess.close()
 
 
+@pytest.mark.parametrize("name,value,needle", [
+    ("rc", -0.4, "rc=-0.4"),
+    ("sense", "up", "sense='up'"),
+    ("reference_motion", "moving", "reference_motion='moving'"),
+])
+def test_vortex_invalid_parameter_logged(session_factory, fmu_dir, name, value, needle):
+    # VortexConfig validation names the field and the value; as for the rotor, the FMU logs it
+    # with status fmi2Error and refuses the step (fmi2Discard), without a crash
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Discard
+
+    _component("Vortex")
+    sess = session_factory(build_fmu("Vortex", SMALL_BUILD, fmu_dir))
+    _set_param(sess, name, value)
+    sess.fmu.setupExperiment(startTime=0.0)
+    sess.fmu.enterInitializationMode()
+    sess.fmu.exitInitializationMode()
+    assert any(needle in m for s, _, m in sess.messages if s == 3), sess.messages
+    with pytest.raises(FMICallException) as exc:
+        sess.fmu.doStep(0.0, DT)
+    assert exc.value.status == fmi2Discard
+    sess.close()
+
+
 def test_rotor_structural_error_at_build(fmu_dir):
     _component("Rotor")
     with pytest.raises(ValueError, match="n_blades=1"):  # N < 2 is structural: build time

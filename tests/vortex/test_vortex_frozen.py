@@ -175,6 +175,7 @@ def test_lifecycle_errors_and_state_round_trip(tmp_path):
     ({"profile": "gaussian"}, "profile='gaussian'"),
     ({"limiter": "fancy"}, "limiter='fancy'"),
     ({"cfl": 1.5}, "cfl=1.5"),
+    ({"reference_motion": "moving"}, "reference_motion='moving'"),
 ])
 def test_invalid_configuration_names_the_value(change, match):
     with pytest.raises(ValueError, match=match) as err:
