@@ -1,5 +1,6 @@
-"""Cost of one macro step of component V alone (in-process), default grid (30 x 22 x 24 cells,
-h = 0.15), 72 steps a revolution: frozen, free and undisturbed (the exact steady shortcut), and
+"""Cost of one macro step of component V alone (in-process), default grid (70 x 22 x 24 cells,
+h = 0.15) and the short grid of x in [-3, 1.5] (30 x 22 x 24, the default before 2026-12-13),
+72 steps a revolution: frozen, free and undisturbed (the exact steady shortcut), and
 free in a wake-like external flow (a downwash blob over the disc) with each reference motion.
 Also the pieces that dominate a free step: the free-space velocity of delta, the undisturbed
 vortex's cell averages for a moved axis, and the core-centre diagnostic.
@@ -24,9 +25,10 @@ def downwash(nodes: np.ndarray) -> np.ndarray:
     return u
 
 
-def bench_step(frozen: bool, flow: bool, reference_motion: str = "ends",
-               n: int = 40) -> tuple[float, float]:
-    comp = VortexComponent(VortexConfig(frozen=frozen, mu=0.05, reference_motion=reference_motion))
+def bench_step(frozen: bool, flow: bool, reference_motion: str = "ends", n: int = 40,
+               **grid) -> tuple[float, float]:
+    comp = VortexComponent(VortexConfig(frozen=frozen, mu=0.05, reference_motion=reference_motion,
+                                        **grid))
     comp.initialize(0.0)
     if flow:
         comp.inputs["v_ext"][:] = downwash(comp.lattice_nodes).ravel()
@@ -48,15 +50,18 @@ def timed(fn, n: int = 20) -> float:
 
 
 def main() -> None:
-    print("vortex V: default grid 30 x 22 x 24 (h = 0.15), 72 steps/rev "
+    g = VortexComponent(VortexConfig()).grid
+    print(f"vortex V: default grid {' x '.join(map(str, g.shape))} (h = {g.h}), 72 steps/rev "
           f"(load average {os.getloadavg()[0]:.1f})")
-    rows = [("frozen (Eq. 21 at 60 probes + lattice)", True, False, "ends"),
-            ("free, undisturbed (steady shortcut)", False, False, "ends"),
-            ("free, downwash, reference 'fixed'", False, True, "fixed"),
-            ("free, downwash, reference 'ends'", False, True, "ends")]
+    rows = [("frozen (Eq. 21 at 60 probes + lattice)", True, False, "ends", {}),
+            ("free, undisturbed (steady shortcut)", False, False, "ends", {}),
+            ("free, downwash, reference 'fixed'", False, True, "fixed", {}),
+            ("free, downwash, reference 'ends'", False, True, "ends", {}),
+            ("free, downwash, 'ends', short grid", False, True, "ends",
+             {"grid_x0": -3.0, "grid_nx": 30})]
     base = None
-    for label, frozen, flow, ref in rows:
-        wall, cpu = bench_step(frozen, flow, ref)
+    for label, frozen, flow, ref, grid in rows:
+        wall, cpu = bench_step(frozen, flow, ref, **grid)
         base = base or wall
         print(f"  do_step, {label:40s}: {wall * 1e3:7.2f} ms wall, {cpu * 1e3:7.2f} ms CPU "
               f"({wall / base:6.1f} x frozen; {wall * 72:5.2f} s a revolution)")

@@ -5,18 +5,19 @@ V carries the infinite vortex as an analytic reference plus a perturbation on it
 vortex outside that grid moves only with the reference, either as the vortex does where it
 leaves the grid (``reference_motion = "ends"``) or not at all (``"fixed"``). This study runs the
 paper's rotor with a positive vortex at level 0 (and level 1, frozen, for comparison) on the
-components' default grids, for
+components' default grids, for V's grid along x
 
-- V's default grid, x in [-3, 1.5] (the exchange lattice's and W's extent), and
-- a long V grid, x in [-6, 4.5], with the exchange lattice stretched to match, so that W supplies
-  its velocity there too (by direct Biot-Savart summation at lattice nodes beyond its grid),
+- short: [-3, 1.5], the exchange lattice's and W's extent (V's default before 2026-12-13);
+- default: [-5.25, 5.25], 4.25 R beyond the disc fore and aft;
+- xlong: [-9, 7.5];
 
 with each reference motion, and prints the mean response and the core displacement at V's
-middle station. About 10-25 minutes a case on 2 cores (the long lattice triples W's exchange
-cost). Usage:
+middle station. Beyond the exchange lattice V receives no external velocity (it is the wake's,
+confined to W's grid; stretching the lattice as well changed dC_T/C_T* by 0.001, measured). About
+5-15 minutes a case on 2 cores. Usage:
 
     .venv/bin/python scenarios/vortex_domain_study.py [--mu 0.05] [--out results/vortex_domain]
-        [--only short-ends long-fixed ...] [--grid scenarios/default.toml]
+        [--only short-ends default-fixed ...] [--grid scenarios/default.toml]
 """
 
 from __future__ import annotations
@@ -29,13 +30,13 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
-#: V's grid and the exchange lattice along x for each domain (y, z, spacing: the defaults)
+#: V's grid along x for each domain (y, z, spacing: the defaults)
 DOMAINS = {
-    "short": {},
-    "long": {"vortex": {"grid_x0": -6.0, "grid_nx": 70},
-             "build": {"lattice_origin_x": -6.0, "lattice_nx": 43}},
+    "short": {"vortex": {"grid_x0": -3.0, "grid_nx": 30}},
+    "default": {},
+    "xlong": {"vortex": {"grid_x0": -9.0, "grid_nx": 110}},
 }
-CASES = [f"{d}-{m}" for d in DOMAINS for m in ("ends", "fixed")] + ["frozen"]
+CASES = ["short-ends", "short-fixed", "default-ends", "default-fixed", "xlong-ends", "frozen"]
 
 
 def case_config(base: dict, case: str, mu: float) -> dict:

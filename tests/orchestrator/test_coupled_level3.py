@@ -84,7 +84,7 @@ RUN = {
     "build": {"n_stations": 10},
     "rotor": {"lift_model": "linear"},
     "wake": {"grid_h": 0.2, "grid_nx": 23, "grid_ny": 16, "grid_nz": 18},
-    "vortex": {"grid_h": 0.3, "grid_nx": 15, "grid_ny": 11, "grid_nz": 12},
+    "vortex": {"grid_h": 0.3, "grid_nx": 35, "grid_ny": 11, "grid_nz": 12},
     "output": {"plots": False, "progress": False, "history": False},
 }
 

@@ -25,10 +25,10 @@ def test_vortex_domain_study_cases_are_valid_run_files():
     for case in CASES:
         cfg = run_config_from_dict(case_config(base, case, 0.05), source=case)
         assert [g.name for g in cfg.graphs] == ["level1" if case == "frozen" else "level0"]
-        if case.startswith("long"):
-            # V's grid and the exchange lattice both reach x in [-6, 4.5]
-            assert cfg.tables["vortex"]["grid_x0"] == -6.0
-            assert cfg.build["lattice_origin_x"] + 0.25 * (cfg.build["lattice_nx"] - 1) == 4.5
-            assert -6.0 + 0.15 * cfg.tables["vortex"]["grid_nx"] == pytest.approx(4.5)
+        x0, nx = {"short": (-3.0, 30), "xlong": (-9.0, 110)}.get(case.split("-")[0],
+                                                                 (None, None))
+        if x0 is not None:
+            vortex = cfg.tables["vortex"]
+            assert (vortex["grid_x0"], vortex["grid_nx"]) == (x0, nx)
         if case != "frozen":
             assert cfg.tables["vortex"]["reference_motion"] == case.split("-")[1]

@@ -221,14 +221,15 @@ def outside_velocity(lower, upper, d: float, probes: np.ndarray) -> np.ndarray:
 def test_truncation_of_the_ln_r_circulation_over_the_disc():
     # Eq. 21's circulation grows like ln r for ever. V never truncates it in the velocity: v0
     # is analytic. (a) What a grid-only representation would lose: the velocity at the disc of
-    # omega0 outside V's default grid, X_out, mostly the two semi-infinite ends beyond x = -3 and
-    # x = 1.5 (a line vortex seen at 0.8 R from 1.5 R beyond its end: 6 % of its velocity).
+    # omega0 outside V's default grid, X_out: the 1/r^2 tail beyond its cross-section
+    # (|y| > 1.65, z outside [-2.55, 1.05]) and the two semi-infinite ends beyond |x| = 5.25
+    # (with the ends at x = -3 and 1.5, the grid before 2026-12-13, it was 7-11 %).
     prof = profiles.make_profile("mccormick", RC, VC)
     probes = np.array([[0.0, -0.8, 0.0], [0.6, 0.5, 0.0], [-0.5, 0.0, -0.3]])
     v0 = profiles.vortex_velocity(probes, prof, 1)
     g = VortexComponent(VortexConfig()).grid
     x_out = np.linalg.norm(outside_velocity(g.lower, g.upper, 0.0, probes), axis=1)
-    assert np.all(x_out > 0.05 * np.linalg.norm(v0, axis=1))  # measured 7-11 %
+    assert np.all(x_out > 0.04 * np.linalg.norm(v0, axis=1))  # measured 4.8-5.7 %
     # ... while V's free mode, left undisturbed, reports Eq. 21 exactly (tested above with
     # atol 1e-16 after 20 revolutions): its perturbation velocity is 0 < X_out.
     # (b) What V does truncate: the *response* of the vortex outside its grid. For the

@@ -125,8 +125,8 @@ def test_ports_match_architecture():
     comp = VortexComponent(cfg)
     assert comp.kind == "Vortex"
     assert comp.inputs["probe_x"].shape == (36,)
-    # stations: evenly spaced over the grid's x range [-3, 1.5], ends excluded
-    np.testing.assert_allclose(comp.station_x, [-1.5, 0.0])
+    # stations: evenly spaced over the grid's x range [-5.25, 5.25], ends excluded
+    np.testing.assert_allclose(comp.station_x, [-1.75, 1.75])
     structural = {f.name for f in dataclasses.fields(VortexConfig) if f.metadata["structural"]}
     assert structural == {"n_probes", "lattice_origin_x", "lattice_origin_y", "lattice_origin_z",
                           "lattice_spacing", "lattice_nx", "lattice_ny", "lattice_nz",
