@@ -180,42 +180,22 @@ def test_rotor_fmu_alone_with_uniform_inflow(fmu_dir):
     assert res["CT"][-1] > 0  # theta0 = 0.15 rad: the rotor lifts
 
 
-@pytest.mark.parametrize("name,value,needle", [
-    ("solidity", -0.05, "solidity=-0.05"),
-    ("hinge_offset", 0.35, "hinge_offset=0.35"),
+@pytest.mark.parametrize("kind,name,value,needle", [
+    ("Rotor", "solidity", -0.05, "solidity=-0.05"),
+    ("Rotor", "hinge_offset", 0.35, "hinge_offset=0.35"),
+    ("Vortex", "rc", -0.4, "rc=-0.4"),
+    ("Vortex", "sense", "up", "sense='up'"),
+    ("Vortex", "reference_motion", "moving", "reference_motion='moving'"),
 ])
-def test_rotor_invalid_parameter_logged(session_factory, fmu_dir, name, value, needle):
-    # RotorConfig validation (components/rotor/config.py) names the field and the value; the
-    # FMU logs it with status fmi2Error and refuses the step (fmi2Discard), without a crash
+def test_invalid_parameter_logged(session_factory, fmu_dir, kind, name, value, needle):
+    # the Config validation (components/rotor/config.py, components/vortex/component.py) names
+    # the field and the value; the FMU logs it with status fmi2Error and refuses the step
+    # (fmi2Discard), without a crash
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2Discard
 
-    _component("Rotor")
-    sess = session_factory(build_fmu("Rotor", SMALL_BUILD, fmu_dir))
-    sess.fmu.setReal([sess.vr[name]], [value])
-    sess.fmu.setupExperiment(startTime=0.0)
-    sess.fmu.enterInitializationMode()
-    sess.fmu.exitInitializationMode()
-    assert any(needle in m for s, _, m in sess.messages if s == 3), sess.messages
-    with pytest.raises(FMICallException) as exc:
-        sess.fmu.doStep(0.0, DT)
-    assert exc.value.status == fmi2Discard
-    sess.close()
-
-
-@pytest.mark.parametrize("name,value,needle", [
-    ("rc", -0.4, "rc=-0.4"),
-    ("sense", "up", "sense='up'"),
-    ("reference_motion", "moving", "reference_motion='moving'"),
-])
-def test_vortex_invalid_parameter_logged(session_factory, fmu_dir, name, value, needle):
-    # VortexConfig validation names the field and the value; as for the rotor, the FMU logs it
-    # with status fmi2Error and refuses the step (fmi2Discard), without a crash
-    from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import fmi2Discard
-
-    _component("Vortex")
-    sess = session_factory(build_fmu("Vortex", SMALL_BUILD, fmu_dir))
+    _component(kind)
+    sess = session_factory(build_fmu(kind, SMALL_BUILD, fmu_dir))
     _set_param(sess, name, value)
     sess.fmu.setupExperiment(startTime=0.0)
     sess.fmu.enterInitializationMode()
