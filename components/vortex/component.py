@@ -67,7 +67,9 @@ class VortexConfig(ExchangeLatticeConfig):
         "does at the grid's ends and a uniform external flow translates the whole vortex "
         "(Galilean invariance); 'fixed' keeps the reference where the free stream alone takes "
         "it, so the vortex outside V's grid never moves", choices=REFERENCE_MOTIONS)
-    grid_x0: float = param(-5.25, "R", "V's grid: low corner of cell (0, 0, 0), x (the default grid reaches 4.25 R beyond the disc fore and aft: shorter grids pin the vortex too close to the rotor, docs/vortex.md)")
+    grid_x0: float = param(-5.25, "R", "V's grid: low corner of cell (0, 0, 0), x (the default "
+                           "grid reaches 4.25 R beyond the disc fore and aft: shorter grids pin "
+                           "the vortex too close to the rotor, docs/vortex.md)")
     grid_y0: float = param(-1.65, "R", "V's grid: low corner, y")
     grid_z0: float = param(-2.55, "R", "V's grid: low corner, z")
     grid_h: float = param(0.15, "R", "V's grid: cell size")
