@@ -241,8 +241,10 @@ class VortexComponent(Component):
                 u_ext = u_ext - u_ref[:, None, None, None]
             # the reference axis passes through p(t) = p(t_n) + (drift + u_ref)(t - t_n)
             p_start = self.axis_point(float(t)) - (self.drift + u_ref) * float(t)
+            # v(delta) of the outputs at t is that of the delta the step starts from
             self.delta, n = self.solver.advance(self.delta, u_ext, p_start, self.drift + u_ref,
-                                                float(t), float(dt), self.config.mu)
+                                                float(t), float(dt), self.config.mu,
+                                                v_delta=self._v_delta)
             self.offset = self.offset + u_ref * float(dt)
             self.n_substeps += n
             self._v_delta = None

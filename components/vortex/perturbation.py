@@ -273,11 +273,14 @@ class PerturbationSolver:
         return delta
 
     def advance(self, delta: np.ndarray, u_ext: np.ndarray | None, axis_point0: np.ndarray,
-                drift: np.ndarray, t: float, dt: float, mu: float) -> tuple[np.ndarray, int]:
+                drift: np.ndarray, t: float, dt: float, mu: float,
+                v_delta: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Advance delta from t to t + dt with CFL-limited sub-steps.
 
         u_ext: external velocity on the grid (3, nx, ny, nz) or None; held over the step.
         axis_point0, drift: the undisturbed axis passes through axis_point0 + drift * t.
+        v_delta: v(delta) of the given delta if the caller has it (it is not modified), else
+            it is computed: one free-space solve of the three of a sub-step.
         Returns (delta at t + dt, number of sub-steps).
         """
         t_end = t + dt
@@ -285,7 +288,10 @@ class PerturbationSolver:
         delta = np.ascontiguousarray(delta, dtype=np.float64)
         while t < t_end - 1e-12 * max(1.0, abs(t_end)):
             p = axis_point0 + drift * t
-            v_d = self.perturbation_velocity(delta)
+            if v_delta is not None and n_sub == 0:
+                v_d = v_delta
+            else:
+                v_d = self.perturbation_velocity(delta)
             u_prime = v_d if u_ext is None else v_d + u_ext
             if self.steady_shortcut and not np.any(delta) and not np.any(u_prime):
                 # exact steady state of (P): zero transported and zero source, to the end
