@@ -64,7 +64,7 @@ KIND_PORTS: dict[str, dict[str, tuple[str, ...]]] = {
     },
     "Vortex": {
         "input": ("probe_x", "v_ext"),
-        "output": ("v_probe", "v_lattice", "core_y", "core_z"),
+        "output": ("v_probe", "v_lattice", "core_x", "core_y", "core_z"),
     },
 }
 

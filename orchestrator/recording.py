@@ -14,7 +14,7 @@ Summary of a case, all relative to the trimmed state (means over the last trim r
   (std of per-revolution means of CT/CT_trim below ``settle_tol_ct`` and of each flap
   coefficient below ``settle_tol_beta_deg``);
 - vortex core (when V reports it): the displacement of the core centre at V's middle station
-  from where it was when the vortex was introduced, mean over the window (core_dy_R,
+  from where it was when the vortex was introduced, mean over the window (core_dx_R, core_dy_R,
   core_dz_R, in R) and standard deviation of its vertical part (var_core_dz_R). Zero for a
   frozen vortex aligned with the flight path.
 """
@@ -32,9 +32,13 @@ SUMMARY_COLUMNS = [
     "graph", "level", "sense", "mu", "CT_trim", "theta0_deg", "theta1c_deg", "theta1s_deg",
     "dCT_over_CT", "dbeta0_deg", "dbeta1c_deg", "dbeta1s_deg",
     "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg", "var_beta1s_deg",
-    "core_dy_R", "core_dz_R", "var_core_dz_R", "settled",
+    "core_dx_R", "core_dy_R", "core_dz_R", "var_core_dz_R", "settled",
     "trim_converged", "trim_iterations", "window_revs", "filter_steps", "wall_s",
 ]
+
+
+#: V's core-centre outputs, in the order of Recorder.core's second axis
+CORE_PORTS = ("core_x", "core_y", "core_z")
 
 
 class Recorder:
@@ -57,9 +61,9 @@ class Recorder:
         self.scalars = np.zeros((capacity, len(self.SCALARS)))
         self.beta = np.zeros((capacity, n_blades))
         self.zeta = np.zeros((capacity, n_blades))
-        self.core = np.zeros((capacity, 2, self.n_core))
-        #: core centres (y, z) when the vortex was introduced (``sample_core_origin``)
-        self.core0 = np.zeros((2, self.n_core))
+        self.core = np.zeros((capacity, 3, self.n_core))  # [sample][x, y, z][station]
+        #: core centres (x, y, z) when the vortex was introduced (``sample_core_origin``)
+        self.core0 = np.zeros((3, self.n_core))
 
     @staticmethod
     def rotor_ports() -> list[str]:
@@ -67,7 +71,7 @@ class Recorder:
 
     @staticmethod
     def vortex_ports() -> list[str]:
-        return ["core_y", "core_z"]
+        return list(CORE_PORTS)
 
     def sample(self, master) -> None:
         i = self.n
@@ -81,8 +85,8 @@ class Recorder:
         self.zeta[i] = a["zeta"]
         if self.vortex and self.vortex in master.nodes:
             v = master.nodes[self.vortex].out_view
-            self.core[i, 0] = v["core_y"]
-            self.core[i, 1] = v["core_z"]
+            for c, name in enumerate(CORE_PORTS):
+                self.core[i, c] = v[name]
         self.n += 1
 
     def sample_core_origin(self, master) -> None:
@@ -90,11 +94,11 @@ class Recorder:
         the origin of the displacements in the summary and the plot."""
         if self.vortex and self.vortex in master.nodes:
             v = master.nodes[self.vortex].out_view
-            self.core0[0] = v["core_y"]
-            self.core0[1] = v["core_z"]
+            for c, name in enumerate(CORE_PORTS):
+                self.core0[c] = v[name]
 
     def core_displacement(self) -> np.ndarray:
-        """Core displacement from the origin, (n, 2, n_core): [:, 0] along y, [:, 1] along z."""
+        """Core displacement from the origin, (n, 3, n_core): [:, 0] along x, 1 y, 2 z."""
         return self.core[:self.n] - self.core0[None]
 
     def channel(self, name: str) -> np.ndarray:
@@ -115,8 +119,8 @@ class Recorder:
             names.append(f"zeta_{k + 1}_deg")
             cols.append(deg(self.zeta[:n, k]))
         for k in range(self.n_core):
-            names += [f"core_y_{k + 1}", f"core_z_{k + 1}"]
-            cols += [self.core[:n, 0, k], self.core[:n, 1, k]]
+            names += [f"core_x_{k + 1}", f"core_y_{k + 1}", f"core_z_{k + 1}"]
+            cols += [self.core[:n, 0, k], self.core[:n, 1, k], self.core[:n, 2, k]]
         return names, np.column_stack(cols) if cols else np.zeros((n, 0))
 
     def write_csv(self, path: Path) -> None:
@@ -191,9 +195,10 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
     if rec.n_core:
         mid = rec.n_core // 2
         d = rec.core_displacement()[w0:w1, :, mid]
-        out["core_dy_R"] = float(d[:, 0].mean())
-        out["core_dz_R"] = float(d[:, 1].mean())
-        out["var_core_dz_R"] = float(d[:, 1].std())
+        out["core_dx_R"] = float(d[:, 0].mean())
+        out["core_dy_R"] = float(d[:, 1].mean())
+        out["core_dz_R"] = float(d[:, 2].mean())
+        out["var_core_dz_R"] = float(d[:, 2].std())
         out["core_station"] = f"V's core station {mid + 1} of {rec.n_core} (the middle one)"
     return out
 
@@ -255,9 +260,12 @@ def plot_history(path: Path, rec: Recorder, title: str, t_intro: float | None = 
     axes[1].legend(loc="best", fontsize=8)
     if moving:
         for k in range(rec.n_core):
-            line, = axes[2].plot(revs, disp[:, 1, k], lw=0.9, label=f"dz, station {k + 1}")
-            axes[2].plot(revs, disp[:, 0, k], lw=0.9, ls="--", color=line.get_color(),
-                         label=f"dy, station {k + 1}")
+            color = None
+            for c, style in ((2, "-"), (1, "--"), (0, ":")):
+                if np.any(disp[:, c, k]):
+                    line, = axes[2].plot(revs, disp[:, c, k], lw=0.9, ls=style, color=color,
+                                         label=f"d{'xyz'[c]}, station {k + 1}")
+                    color = line.get_color()
         axes[2].set_ylabel("vortex core displacement (R)")
         axes[2].legend(loc="best", fontsize=7, ncol=2)
     axes[-1].set_xlabel("revolutions")

@@ -255,6 +255,7 @@ class ToyVortex(Component):
             Port("v_ext", 3 * nl, "input", "OmegaR", "external velocity on the lattice"),
             Port("v_probe", 3 * p, "output", "OmegaR", "v(omega_V) at probe_x"),
             Port("v_lattice", 3 * nl, "output", "OmegaR", "v(omega_V) on the lattice"),
+            Port("core_x", k, "output", "R", "core centre x"),
             Port("core_y", k, "output", "R", "core centre y"),
             Port("core_z", k, "output", "R", "core centre z"),
         ]
@@ -283,6 +284,9 @@ class ToyVortex(Component):
     def _publish(self):
         self.outputs["v_probe"][:] = self._velocity(self.inputs["probe_x"].reshape(-1, 3)).ravel()
         self.outputs["v_lattice"][:] = self._velocity(self._lattice_nodes()).ravel()
+        # stations evenly spaced over x in [-1, 1], ends excluded, as V spaces them over its grid
+        k = self.config.n_core_stations
+        self.outputs["core_x"][:] = -1.0 + 2.0 * (np.arange(k) + 1.0) / (k + 1.0)
         self.outputs["core_y"][:] = self.cy
         self.outputs["core_z"][:] = self.cz
 

@@ -20,8 +20,10 @@ Modes:
   rigid translation (docs/vortex.md, "Reference motion").
 
 Outputs after do_step(t, dt) describe t + dt: v_probe at the probe_x inputs (which A publishes
-for t + dt), v_lattice at the exchange-lattice nodes, and core_y/core_z, the centre of the core
-at K stations x = const (see ``station_x``): in frozen mode the undisturbed axis, in free mode the
+for t + dt), v_lattice at the exchange-lattice nodes, and core_x/core_y/core_z, the centre of the
+core at K stations along the axis, in the planes normal to the grid direction closest to the axis
+(``station_axis``, x for the default axis) at the coordinates ``stations`` along it: in frozen
+mode where the undisturbed axis crosses them, in free mode the
 centroid of the axial vorticity within a smooth window of radius ``core_window`` around the
 centre (perturbation.core_centre).
 """
@@ -110,8 +112,10 @@ class VortexComponent(Component):
                  "[blade][station][xyz]"),
             Port("v_lattice", 3 * L, "output", "OmegaR",
                  "v(omega_V) at the exchange-lattice nodes", "[i][j][k][xyz]"),
-            Port("core_y", K, "output", "R", "core centre y at the stations station_x", "[k]"),
-            Port("core_z", K, "output", "R", "core centre z at the stations station_x", "[k]"),
+            Port("core_x", K, "output", "R", "core centre x at the K stations along the axis",
+                 "[k]"),
+            Port("core_y", K, "output", "R", "core centre y at the stations", "[k]"),
+            Port("core_z", K, "output", "R", "core centre z at the stations", "[k]"),
         ]
 
     @classmethod
@@ -172,9 +176,14 @@ class VortexComponent(Component):
                          (c.grid_nx, c.grid_ny, c.grid_nz))
         self.lattice = c.exchange_lattice()
         self.lattice_nodes = self.lattice.nodes()
-        lo, hi = self.grid.lower[0], self.grid.upper[0]
+        # stations: planes normal to the grid direction closest to the axis (x for the paper's
+        # vortex, y for one lying across the flight path), evenly spaced over the grid, ends
+        # excluded; the core is sought in the two other directions (``transverse``)
+        self.station_axis = int(np.argmax(np.abs(self.axis)))
+        self.transverse = [d for d in range(3) if d != self.station_axis]
+        lo, hi = self.grid.lower[self.station_axis], self.grid.upper[self.station_axis]
         K = int(c.n_core_stations)
-        self.station_x = lo + (hi - lo) * (np.arange(K) + 1.0) / (K + 1.0)
+        self.stations = lo + (hi - lo) * (np.arange(K) + 1.0) / (K + 1.0)
         self.solver: PerturbationSolver | None = None
         self.t = 0.0
         self.delta: np.ndarray | None = None
@@ -195,13 +204,12 @@ class VortexComponent(Component):
         return profiles.vortex_velocity(points, self.profile, self.s, self.axis_point(t),
                                         self.axis)
 
-    def undisturbed_core(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Where the undisturbed axis crosses the planes x = station_x."""
+    def undisturbed_core(self, t: float) -> np.ndarray:
+        """Where the undisturbed axis crosses the station planes, (K, 3)."""
         p = self.axis_point(t)
-        if abs(self.axis[0]) < 1e-12:
-            return np.full(self.station_x.shape, p[1]), np.full(self.station_x.shape, p[2])
-        s = (self.station_x - p[0]) / self.axis[0]
-        return p[1] + s * self.axis[1], p[2] + s * self.axis[2]
+        d = self.station_axis
+        s = (self.stations - p[d]) / self.axis[d]
+        return p[None, :] + s[:, None] * self.axis[None, :]
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _build_solver(self) -> PerturbationSolver:
@@ -279,20 +287,20 @@ class VortexComponent(Component):
     def _check_core_inside(self, t: float) -> None:
         """The reference axis must keep the core window inside V's grid cross-section, where
         delta can answer and the core centroid can be measured."""
-        if abs(self.axis[0]) < 1e-12:
-            return
-        cy, cz = self.undisturbed_core(t)
+        centres = self.undisturbed_core(t)
         window = self.config.core_window * self.config.rc
         g = self.grid
-        for name, c, d in (("y", cy, 1), ("z", cz, 2)):
+        along = "xyz"[self.station_axis]
+        for d in self.transverse:
+            name, c = "xyz"[d], centres[:, d]
             lo, hi = g.lower[d] + window, g.upper[d] - window
             if np.any(c < lo) or np.any(c > hi):
                 raise ComponentError(
                     f"{self.kind}.do_step at t={t:.6g}: the vortex has moved to {name} = "
-                    f"{np.round(c, 4).tolist()} R at x = {np.round(self.station_x, 4).tolist()}, "
-                    f"closer than the core window ({window:.3g} R) to V's grid edges "
-                    f"[{g.lower[d]:.4g}, {g.upper[d]:.4g}] R; enlarge V's grid in {name} "
-                    f"(grid_{name}0, grid_n{name}) or shorten the run")
+                    f"{np.round(c, 4).tolist()} R at {along} = "
+                    f"{np.round(self.stations, 4).tolist()}, closer than the core window "
+                    f"({window:.3g} R) to V's grid edges [{g.lower[d]:.4g}, {g.upper[d]:.4g}] R; "
+                    f"enlarge V's grid in {name} (grid_{name}0, grid_n{name}) or shorten the run")
 
     def _external_on_grid(self) -> np.ndarray | None:
         v_ext = self.inputs["v_ext"]
@@ -316,38 +324,42 @@ class VortexComponent(Component):
             self._v_delta = self.solver.perturbation_velocity(self.delta)
         return v + velocity_at(self._v_delta, self.delta, self.grid, pts)
 
-    def core_centres(self) -> tuple[np.ndarray, np.ndarray]:
-        """Core centre (y, z) at each station: the undisturbed axis when frozen; otherwise the
-        windowed centroid of the cell-averaged axial vorticity omega0 + delta, linearly
-        interpolated between the two cell planes around the station."""
+    def core_centres(self) -> np.ndarray:
+        """Core centre at each station, (K, 3): the undisturbed axis when frozen; otherwise the
+        windowed centroid of the cell-averaged vorticity component along the station axis,
+        omega0 + delta, in the station plane (linearly interpolated between the two cell planes
+        around it)."""
         if self.config.frozen or self.delta is None:
             return self.undisturbed_core(self.t)
         g = self.grid
-        w_axial = self.solver.omega0(self.axis_point(self.t))[0] + self.delta[0]
-        ys, zs, xs = g.axis_centres(1), g.axis_centres(2), g.axis_centres(0)
+        d = self.station_axis
+        a, b = self.transverse
+        w_axial = np.moveaxis(self.solver.omega0(self.axis_point(self.t))[d] + self.delta[d],
+                              d, 0)  # (n_d, n_a, n_b)
+        c_d, c_a, c_b = g.axis_centres(d), g.axis_centres(a), g.axis_centres(b)
         window = self.config.core_window * self.config.rc
-        sign = -self.s * (1.0 if self.axis[0] >= 0 else -1.0)
-        cy = np.empty(self.station_x.size)
-        cz = np.empty(self.station_x.size)
-        for k, x in enumerate(self.station_x):
-            f = (x - xs[0]) / g.h
-            i0 = int(np.clip(np.floor(f), 0, g.shape[0] - 2))
+        sign = -self.s * (1.0 if self.axis[d] >= 0 else -1.0)
+        out = np.empty((self.stations.size, 3))
+        for k, x in enumerate(self.stations):
+            f = (x - c_d[0]) / g.h
+            i0 = int(np.clip(np.floor(f), 0, g.shape[d] - 2))
             wgt = float(np.clip(f - i0, 0.0, 1.0))
             plane = (1.0 - wgt) * w_axial[i0] + wgt * w_axial[i0 + 1]
-            cy[k], cz[k] = core_centre(plane, ys, zs, g.h,
-                                       (self.core_guess[0][k], self.core_guess[1][k]),
-                                       window, sign)
-        return cy, cz
+            out[k, d] = x
+            out[k, a], out[k, b] = core_centre(plane, c_a, c_b, g.h,
+                                               (self.core_guess[k, a], self.core_guess[k, b]),
+                                               window, sign)
+        return out
 
     def _update_outputs(self) -> None:
         P3 = self.inputs["probe_x"]
         self.outputs["v_probe"][:] = self.velocity(P3.reshape(-1, 3)).ravel()
         self.outputs["v_lattice"][:] = self.velocity(self.lattice_nodes).ravel()
-        cy, cz = self.core_centres()
-        if np.all(np.isfinite(cy)) and np.all(np.isfinite(cz)):
-            self.core_guess = (cy.copy(), cz.copy())
-        self.outputs["core_y"][:] = cy
-        self.outputs["core_z"][:] = cz
+        centres = self.core_centres()
+        if np.all(np.isfinite(centres)):
+            self.core_guess = centres.copy()
+        for d, name in enumerate(("core_x", "core_y", "core_z")):
+            self.outputs[name][:] = centres[:, d]
 
     # -- state ---------------------------------------------------------------------------------
     def get_state(self) -> dict:
@@ -357,7 +369,7 @@ class VortexComponent(Component):
             "step_count": getattr(self, "step_count", 0),
             "delta": None if self.delta is None else self.delta.copy(),
             "offset": self.offset.copy(),
-            "core_guess": (self.core_guess[0].copy(), self.core_guess[1].copy()),
+            "core_guess": self.core_guess.copy(),
             "outputs": {k: v.copy() for k, v in self.outputs.items()},
             "initialized": self._initialized,
         }
@@ -371,7 +383,7 @@ class VortexComponent(Component):
         self._v_delta = None
         if self.delta is not None and self.solver is None:
             self.solver = self._build_solver()
-        self.core_guess = (np.array(state["core_guess"][0]), np.array(state["core_guess"][1]))
+        self.core_guess = np.array(state["core_guess"], dtype=float).reshape(-1, 3)
         for k, v in state["outputs"].items():
             self.outputs[k][:] = v
         self._initialized = bool(state["initialized"])

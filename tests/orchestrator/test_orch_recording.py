@@ -76,13 +76,15 @@ def test_core_displacement_summary_and_plots(tmp_path):
     rec, trim, t = synthetic(spr, revs, nb)
     rec2 = Recorder(len(t), "A", nb, vortex="V", n_core=3)
     rec2.n, rec2.t[:], rec2.scalars[:] = rec.n, rec.t, rec.scalars
-    rec2.core0[:] = [[0.0, 0.0, 0.0], [0.1, 0.1, 0.1]]
-    rec2.core[:, 0, 1] = 0.02 * np.sin(t)
-    rec2.core[:, 1, 1] = 0.1 - 0.01 * t
+    rec2.core0[:] = [[-1.0, 0.0, 1.0], [0.0, 0.0, 0.0], [0.1, 0.1, 0.1]]
+    rec2.core[:, 0] = [-1.0, 0.0, 1.0]  # stations along x: no displacement along the axis
+    rec2.core[:, 1, 1] = 0.02 * np.sin(t)
+    rec2.core[:, 2, 1] = 0.1 - 0.01 * t
     s = summarize(rec2, trim, spr, settle_steps=spr, window_revs=revs - 1)
     tw = t[spr:]
     assert s["core_dz_R"] == pytest.approx(-0.01 * tw.mean(), rel=1e-12)
     assert s["core_dy_R"] == pytest.approx(0.0, abs=1e-12)
+    assert s["core_dx_R"] == 0.0
     assert s["var_core_dz_R"] == pytest.approx(0.01 * tw.std(), rel=1e-12)
     row = {"graph": "level0", "sense": "positive", "mu": 0.05, **s}
     assert f"{s['core_dz_R']:.3f}" in format_summary_table([row])

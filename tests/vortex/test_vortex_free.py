@@ -111,6 +111,45 @@ def test_uniform_cross_flow_translates_the_whole_vortex():
                                atol=1e-15)
 
 
+@pytest.mark.parametrize("frozen", [True, False])
+def test_vortex_across_the_flight_path_is_a_configuration(frozen):
+    # Axis along y through (0, 0, -0.3): the free stream (-mu, 0, 0) is normal to it and sweeps
+    # it downstream rigidly (exact for both modes); free, a uniform v_ext = (0, 0, 0.01) adds
+    # its own translation (Galilean invariance). The stations are then planes y = const and the
+    # core centre is sought in x and z: after t = 10 it is at (-mu t, y_k, -0.3 + 0.01 t).
+    # The exchange lattice covers V's whole default grid, so the flow is uniform over all of
+    # the vortex V holds (beyond a lattice V receives nothing, and the tail of omega0 there
+    # would stay behind).
+    mu, u_z, t_end = 0.05, 0.01, 10.0
+    comp = VortexComponent(VortexConfig(frozen=frozen, mu=mu, axis_dx=0.0, axis_dy=1.0,
+                                        axis_z0=-0.3, lattice_origin_x=-5.5,
+                                        lattice_origin_y=-2.0, lattice_origin_z=-3.0,
+                                        lattice_spacing=0.5, lattice_nx=23, lattice_ny=9,
+                                        lattice_nz=10))
+    comp.initialize(0.0)
+    if not frozen:
+        comp.inputs["v_ext"][2::3] = u_z
+    for n in range(10):
+        comp.do_step(n * t_end / 10, t_end / 10)
+    assert comp.station_axis == 1
+    np.testing.assert_allclose(comp.stations, [-0.825, 0.0, 0.825])
+    expect = np.array([-mu * t_end, 0.0, -0.3 + (0.0 if frozen else u_z * t_end)])
+    np.testing.assert_allclose(comp.outputs["core_y"], comp.stations, rtol=0, atol=1e-15)
+    # free: the centroid estimate on cell averages (0.2 % of the displacement 0.51 R beyond
+    # 0.05 R, docs/vortex.md), frozen: exact
+    tol = 1e-15 if frozen else 0.002 * np.hypot(mu, u_z) * t_end
+    for name, c in (("core_x", 0), ("core_z", 2)):
+        np.testing.assert_allclose(comp.outputs[name], expect[c], rtol=0, atol=tol, err_msg=name)
+    prof = profiles.make_profile("mccormick", RC, VC)
+    pts = disc_probes(comp.config.n_probes)
+    comp.inputs["probe_x"][:] = pts.ravel()
+    comp._update_outputs()
+    np.testing.assert_allclose(comp.outputs["v_probe"].reshape(-1, 3),
+                               profiles.vortex_velocity(pts, prof, 1, expect,
+                                                        np.array([0.0, 1.0, 0.0])),
+                               rtol=0, atol=1e-14)
+
+
 def test_uniform_cross_flow_with_a_fixed_reference_moves_the_core_through_delta():
     # reference_motion = "fixed": the reference stays, delta must carry the whole displacement
     # (the perturbation source Q, WAF transport of delta and the midpoint predictor), which
@@ -121,8 +160,8 @@ def test_uniform_cross_flow_with_a_fixed_reference_moves_the_core_through_delta(
     u_perp, t_end = 0.02, 2.0
     comp = _cross_flow_component([0.0, 0.0, u_perp], reference_motion="fixed")
     comp.do_step(0.0, t_end)
-    mid = int(np.argmin(np.abs(comp.station_x)))
-    assert comp.station_x[mid] == pytest.approx(0.0, abs=1e-12)
+    mid = int(np.argmin(np.abs(comp.stations)))
+    assert comp.station_axis == 0 and comp.stations[mid] == pytest.approx(0.0, abs=1e-12)
     moved = np.array([comp.outputs["core_y"][mid], comp.outputs["core_z"][mid]])
     expected = np.array([0.0, u_perp * t_end])
     # brief: the core moves at u_perp within 2 % (as a vector: the sideways drift counts)

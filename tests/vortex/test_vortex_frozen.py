@@ -118,15 +118,16 @@ def test_ports_match_architecture():
     ports = {p.name: p for p in VortexComponent.ports(cfg)}
     L = 3 * 4 * 5
     expected = {"probe_x": (36, "input"), "v_ext": (3 * L, "input"), "v_probe": (36, "output"),
-                "v_lattice": (3 * L, "output"), "core_y": (2, "output"),
-                "core_z": (2, "output")}
+                "v_lattice": (3 * L, "output"), "core_x": (2, "output"),
+                "core_y": (2, "output"), "core_z": (2, "output")}
     assert {k: (p.size, p.causality) for k, p in ports.items()} == expected
     assert ports["v_probe"].fmi_names()[0] == "v_probe[1]"
     comp = VortexComponent(cfg)
     assert comp.kind == "Vortex"
     assert comp.inputs["probe_x"].shape == (36,)
     # stations: evenly spaced over the grid's x range [-5.25, 5.25], ends excluded
-    np.testing.assert_allclose(comp.station_x, [-1.75, 1.75])
+    assert comp.station_axis == 0
+    np.testing.assert_allclose(comp.stations, [-1.75, 1.75])
     structural = {f.name for f in dataclasses.fields(VortexConfig) if f.metadata["structural"]}
     assert structural == {"n_probes", "lattice_origin_x", "lattice_origin_y", "lattice_origin_z",
                           "lattice_spacing", "lattice_nx", "lattice_ny", "lattice_nz",
