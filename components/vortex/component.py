@@ -280,8 +280,7 @@ class VortexComponent(Component):
             return np.zeros(3)
         weights = self.solver.end_weights(self.axis_point(self.t),
                                           self.config.core_window * self.config.rc)
-        total = float(weights.sum())
-        u = np.array([float(np.sum(weights * u_ext[c])) for c in range(3)]) / total
+        u = np.einsum("cijk,ijk->c", u_ext, weights) / float(weights.sum())
         return u - (u @ self.axis) * self.axis
 
     def _check_core_inside(self, t: float) -> None:
@@ -366,7 +365,7 @@ class VortexComponent(Component):
         return {
             "t": self.t,
             "n_substeps": self.n_substeps,
-            "step_count": getattr(self, "step_count", 0),
+            "step_count": self.step_count,
             "delta": None if self.delta is None else self.delta.copy(),
             "offset": self.offset.copy(),
             "core_guess": self.core_guess.copy(),

@@ -85,6 +85,12 @@ def _centre_axes(grid, thin: int | None) -> list[np.ndarray]:
     return ax
 
 
+def core_window(r: np.ndarray, radius: float) -> np.ndarray:
+    """The smooth core window cos^2(pi r / (2 radius)) inside r < radius, exactly 0 beyond: the
+    weight of the core centroid and of the reference velocity."""
+    return np.where(r < radius, np.cos(0.5 * np.pi * np.minimum(r / radius, 1.0)) ** 2, 0.0)
+
+
 def cell_average_profile(grid, axis_point, axis, f, nq: int = 4,
                          thin: int | None = None) -> np.ndarray:
     """Cell averages of f(r) (r the distance from the axis) over every cell, (nx, ny, nz), by
@@ -216,23 +222,26 @@ class PerturbationSolver:
         end carries half of the total weight, so that two ends seeing different velocities count
         alike even if the grid cuts them unequally."""
         und = self._undisturbed(axis_point)
-        pts = np.moveaxis(self.grid.centres(), 0, -1)
-        x_perp, r = radial_frame(pts, axis_point, self.axis)
-        s = (pts - axis_point) @ self.axis
-        win = np.where(r < window, np.cos(0.5 * np.pi * np.minimum(r / window, 1.0)) ** 2, 0.0)
-        core = win > 0.0
-        if not np.any(core):
-            raise ValueError("PerturbationSolver.end_weights: the core window "
-                             f"({window:.3g} R) around the axis through "
-                             f"{np.round(axis_point, 4).tolist()} holds no cell of the grid")
-        weights = np.abs(und["w"]) * win
-        s_lo, s_hi = float(s[core].min()), float(s[core].max())
-        out = np.zeros(self.grid.shape)
-        reach = 2.0 * self.grid.h
-        for end in (s <= s_lo + reach, s >= s_hi - reach):
-            w_end = np.where(end, weights, 0.0)
-            out += w_end / float(w_end.sum())
-        return 0.5 * out
+        key = ("end_weights", float(window))
+        if key not in und:  # cached with the undisturbed fields of this axis point
+            pts = self.centres
+            _, r = radial_frame(pts, axis_point, self.axis)
+            s = (pts - axis_point) @ self.axis
+            win = core_window(r, window)
+            core = win > 0.0
+            if not np.any(core):
+                raise ValueError("PerturbationSolver.end_weights: the core window "
+                                 f"({window:.3g} R) around the axis through "
+                                 f"{np.round(axis_point, 4).tolist()} holds no cell of the grid")
+            weights = np.abs(und["w"]) * win
+            s_lo, s_hi = float(s[core].min()), float(s[core].max())
+            out = np.zeros(self.grid.shape)
+            reach = 2.0 * self.grid.h
+            for end in (s <= s_lo + reach, s >= s_hi - reach):
+                w_end = np.where(end, weights, 0.0)
+                out += w_end / float(w_end.sum())
+            und[key] = 0.5 * out
+        return und[key]
 
     def v0(self, axis_point: np.ndarray) -> np.ndarray:
         """v0 at the cell centres (a copy), (3, nx, ny, nz)."""
@@ -339,7 +348,7 @@ def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: floa
     w_field = sign * np.asarray(omega_axial, dtype=float)
     yq = ys[:, None] + off[None, :]  # Gauss points of each cell, (ny, nq) and (nz, nq)
     zq = zs[:, None] + off[None, :]
-    wq = wts[:, None, None, None] * wts[None, None, None, :]  # (nq, 1, 1, nq) -> broadcast
+    wq = (wts[:, None] * wts[None, :])[None, :, None, :]  # (1, nq, 1, nq)
     reach = window + h  # cells farther than this from the centre, along y or z, see no window
     previous = None
     for _ in range(iterations):
@@ -348,8 +357,7 @@ def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: floa
         dy = (yq[jy] - yc)[:, :, None, None]  # (nj, nq, 1, 1)
         dz = (zq[kz] - zc)[None, None, :, :]  # (1, 1, nk, nq)
         r = np.sqrt(dy * dy + dz * dz)
-        win = np.cos(0.5 * np.pi * np.minimum(r / window, 1.0)) ** 2
-        m = win * wq.reshape(1, nq, 1, nq) * w_field[np.ix_(jy, kz)][:, None, :, None]
+        m = core_window(r, window) * wq * w_field[np.ix_(jy, kz)][:, None, :, None]
         den = float(m.sum())
         if not den > 0.0:
             return float("nan"), float("nan")
