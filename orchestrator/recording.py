@@ -83,19 +83,20 @@ class Recorder:
             self.scalars[i, j] = a[name][0]
         self.beta[i] = a["beta"]
         self.zeta[i] = a["zeta"]
-        if self.vortex and self.vortex in master.nodes:
-            v = master.nodes[self.vortex].out_view
-            for c, name in enumerate(CORE_PORTS):
-                self.core[i, c] = v[name]
+        self._read_core(master, self.core[i])
         self.n += 1
 
     def sample_core_origin(self, master) -> None:
         """Record V's core centres as they are now (call right after the vortex is introduced):
         the origin of the displacements in the summary and the plot."""
+        self._read_core(master, self.core0)
+
+    def _read_core(self, master, out: np.ndarray) -> None:
+        """V's core centres into out (3, n_core), if the master runs V."""
         if self.vortex and self.vortex in master.nodes:
             v = master.nodes[self.vortex].out_view
             for c, name in enumerate(CORE_PORTS):
-                self.core0[c] = v[name]
+                out[c] = v[name]
 
     def core_displacement(self) -> np.ndarray:
         """Core displacement from the origin, (n, 3, n_core): [:, 0] along x, 1 y, 2 z."""
