@@ -7,6 +7,7 @@ from components.rotor.config import (
     BladeProperties,
     RotorConfig,
     blade_properties,
+    rigid_blade_points,
     station_nodes,
     validate_config,
 )
@@ -21,6 +22,7 @@ __all__ = [
     "TrimResult",
     "blade_properties",
     "revolution_average",
+    "rigid_blade_points",
     "station_nodes",
     "trim",
     "validate_config",

@@ -177,6 +177,18 @@ def blade_properties(config: RotorConfig) -> BladeProperties:
                            lag_frequency=math.sqrt(ratio + config.lag_stiffness))
 
 
+def rigid_blade_points(psi: float, radii, n_blades: int):
+    """Points at the given radii on the undeflected blades of a rotor at azimuth psi, shape
+    (n_blades, len(radii), 3): blade k at psi_k = psi + 2 pi k / N, span axis
+    (-cos psi_k, -sin psi_k, 0) (DESIGN.md section 1). For driving W or V with a prescribed
+    rotor; the rotor's own kernels add flap and lag."""
+    import numpy as np
+
+    r = np.asarray(radii, dtype=float)
+    pk = psi + 2.0 * np.pi * np.arange(n_blades)[:, None] / n_blades
+    return np.stack([-np.cos(pk) * r, -np.sin(pk) * r, np.zeros_like(pk * r)], axis=-1)
+
+
 def station_nodes(config: RotorConfig):
     """Radial positions of the n_stations + 1 segment end nodes (root cutout to tip) and of the
     n_stations collocation points (segment midpoints), on the undeflected blade."""

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
+from components.rotor import rigid_blade_points
 from fmus.adapter import resolve_build
 from fmus.build import ComponentMissing, build_fmu, component_class
 from fmus.config import merged_build
@@ -36,9 +37,7 @@ def _component(name):
 def blade_nodes(psi):
     """Lifting-line nodes of a rigid, unflapped rotor at azimuth psi (DESIGN.md §1: blade k at
     psi + 2 pi k / N, span axis (-cos psi_k, -sin psi_k, 0)), shape (NB, NS + 1, 3)."""
-    r = np.linspace(0.2, 1.0, NS + 1)
-    pk = psi + 2.0 * math.pi * np.arange(NB)[:, None] / NB
-    return np.stack([-r * np.cos(pk), -r * np.sin(pk), np.zeros_like(pk * r)], axis=-1)
+    return rigid_blade_points(psi, np.linspace(0.2, 1.0, NS + 1), NB)
 
 
 def _set_param(sess, name, value):

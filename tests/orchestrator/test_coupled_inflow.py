@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from components.rotor import rigid_blade_points
 from components.wake.component import WakeComponent, WakeConfig
 from scenarios.validate_inflow import CT_STAR, glauert, run_case, skew_gradients
 
@@ -92,10 +93,7 @@ def _prescribed_rotor(n_blades, n_stations, r_root):
     r_col = 0.5 * (r_nodes[1:] + r_nodes[:-1])
 
     def nodes(psi, r):
-        # blade k at psi_k = psi + 2 pi k / N, span axis (-cos, -sin, 0) (docs/wake.md, Signs)
-        pk = psi + 2 * np.pi * np.arange(n_blades) / n_blades
-        return np.stack([-np.cos(pk)[:, None] * r, -np.sin(pk)[:, None] * r,
-                         np.zeros((n_blades, len(r)))], axis=-1)
+        return rigid_blade_points(psi, r, n_blades)
     return r_nodes, r_col, nodes
 
 

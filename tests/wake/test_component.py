@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from components.common import ComponentError
+from components.rotor import rigid_blade_points
 from components.wake import WakeComponent, WakeConfig
 from components.wake.source import deposit_filaments
 
@@ -174,9 +175,7 @@ def prescribed_rotor(n_blades, n_stations, r_root):
     r_col = 0.5 * (r_nodes[1:] + r_nodes[:-1])
 
     def nodes(psi, r):
-        pk = psi + 2 * np.pi * np.arange(n_blades) / n_blades
-        return np.stack([-np.cos(pk)[:, None] * r, -np.sin(pk)[:, None] * r,
-                         np.zeros((n_blades, len(r)))], axis=-1)
+        return rigid_blade_points(psi, r, n_blades)
     return r_nodes, r_col, nodes
 
 

@@ -5,6 +5,7 @@ tip path when the tip moves several cells per step."""
 import numpy as np
 import pytest
 
+from components.rotor import rigid_blade_points
 from components.wake.fields import divergence
 from components.wake.grid import Grid
 from components.wake.source import (
@@ -22,9 +23,7 @@ R_ROOT = 0.2
 def blade_nodes(psi, n_stations=8, r_root=R_ROOT):
     """Lifting-line nodes of blade 0 at azimuth psi, span axis (-cos psi, -sin psi, 0)
     (docs/architecture.md), shape (1, S+1, 3)."""
-    r = np.linspace(r_root, 1.0, n_stations + 1)
-    x = np.stack([-np.cos(psi) * r, -np.sin(psi) * r, np.zeros_like(r)], axis=1)
-    return x[None]
+    return rigid_blade_points(psi, np.linspace(r_root, 1.0, n_stations + 1), 1)
 
 
 def sweep_revolution(grid, n_steps, stop=False, n_stations=8):
