@@ -54,7 +54,8 @@ def timed_run(case, mode: str, revs: int, warmup: int = 1):
 
 
 def main(argv=None) -> int:
-    from orchestrator.run import Case, load_run_config
+    from orchestrator.protocol import Case
+    from orchestrator.runfile import load_run_config
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", default=str(ROOT / "scenarios" / "default.toml"))

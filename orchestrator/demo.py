@@ -24,8 +24,9 @@ def register(subparsers) -> None:
 
 def cli_demo(args) -> int:
     from orchestrator.errors import UsageError
-    from orchestrator.recording import format_summary_table
-    from orchestrator.run import RunConfigError, load_run_config, run_all
+    from orchestrator.protocol import run_all
+    from orchestrator.results import format_summary_table
+    from orchestrator.runfile import RunConfigError, load_run_config
 
     out = Path(args.out)
     try:

@@ -196,7 +196,7 @@ def case_ssp_inputs(case, controls) -> tuple[dict, dict, dict]:
     the locked controls as the rotor's initial inputs."""
     import dataclasses
 
-    from orchestrator.run import config_fields, fmu_for
+    from orchestrator.runfile import config_fields, fmu_for
 
     fmus, params = {}, {}
     for n, node in case.graph.nodes.items():
@@ -236,7 +236,8 @@ def register(subparsers) -> None:
 def cli_export(args) -> int:
     from orchestrator.errors import UsageError
     from orchestrator.graph import GraphError, load_graph
-    from orchestrator.run import Case, RunConfigError, load_run_config
+    from orchestrator.protocol import Case
+    from orchestrator.runfile import RunConfigError, load_run_config
     from orchestrator.trim import initial_controls
 
     try:

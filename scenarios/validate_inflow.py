@@ -79,7 +79,8 @@ def run_case(mu: float, grid: str | Path = HERE / "demo.toml", mode: str = "inpr
     converged, wall (s)."""
     from components.rotor import RotorConfig, station_nodes
     from orchestrator.graph import Connection
-    from orchestrator.run import Case, run_config_from_dict
+    from orchestrator.protocol import Case
+    from orchestrator.runfile import run_config_from_dict
 
     t0 = time.perf_counter()
     demo = tomllib.loads(Path(grid).read_text())

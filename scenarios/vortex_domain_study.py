@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="results/vortex_domain")
     args = ap.parse_args(argv)
 
-    from orchestrator.run import run_all, run_config_from_dict
+    from orchestrator.protocol import run_all
+    from orchestrator.runfile import run_config_from_dict
 
     base = tomllib.loads(Path(args.grid).read_text())
     rows = []

@@ -32,7 +32,8 @@ import pytest
 
 pytest.importorskip("components.rotor")
 
-from orchestrator.run import Case, run_config_from_dict  # noqa: E402
+from orchestrator.protocol import Case  # noqa: E402
+from orchestrator.runfile import run_config_from_dict  # noqa: E402
 
 MU = 0.1
 RUN = {

@@ -68,7 +68,8 @@ from components.analytic import eq8_11_perturbations  # noqa: E402
 from components.rotor import RotorConfig  # noqa: E402
 from components.vortex import VortexComponent  # noqa: E402
 from components.vortex.profiles import make_profile  # noqa: E402
-from orchestrator.run import Case, run_config_from_dict  # noqa: E402
+from orchestrator.protocol import Case  # noqa: E402
+from orchestrator.runfile import run_config_from_dict  # noqa: E402
 
 CT_STAR = 0.00449
 MUS = (0.0, 0.1, 0.2)

@@ -14,8 +14,9 @@ import pytest
 from components.common import Component, Port, param
 from orchestrator.graph import Connection, load_graph
 from orchestrator.master import FmiNode, InProcessNode, Master, make_component
+from orchestrator.protocol import Case, run_all
 from orchestrator.recording import Recorder
-from orchestrator.run import Case, run_all, run_config_from_dict
+from orchestrator.runfile import run_config_from_dict
 from orchestrator.toys import TOY_KINDS
 
 SPR = 24

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.recording import Recorder, TrimResult, summarize, trailing_moving_average
+from orchestrator.recording import Recorder, TrimResult
+from orchestrator.results import summarize, trailing_moving_average
 
 
 class FakeMaster:
@@ -70,7 +71,7 @@ def test_core_displacement_summary_and_plots(tmp_path):
     # V's middle station (2 of 3) sinks linearly, dz = -0.01 t, from z0 = 0.1 where the vortex
     # was introduced, and sways dy = 0.02 sin(t): over the window of whole revolutions the mean
     # of sin is 0 and the mean of t is the window's mid time.
-    from orchestrator.recording import format_summary_table, plot_history, plot_summary
+    from orchestrator.results import format_summary_table, plot_history, plot_summary
 
     spr, revs, nb = 36, 9, 3
     rec, trim, t = synthetic(spr, revs, nb)

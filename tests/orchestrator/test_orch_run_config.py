@@ -9,7 +9,7 @@ import pytest
 from orch_toml import toml_dump
 
 import orchestrator.cli as cli
-from orchestrator.run import RunConfigError, run_config_from_dict
+from orchestrator.runfile import RunConfigError, run_config_from_dict
 
 MODULES = ["orchestrator.run", "orchestrator.ssp", "orchestrator.demo"]
 

@@ -84,7 +84,8 @@ REAL_WAKE = {"grid_x0": -1.5, "grid_y0": -1.5, "grid_z0": -1.75, "grid_h": 0.25,
 
 def test_real_level2_ssp_matches_orchestrator(tmp_path):
     pytest.importorskip("components.rotor")
-    from orchestrator.run import Case, run_config_from_dict
+    from orchestrator.protocol import Case
+    from orchestrator.runfile import run_config_from_dict
     from orchestrator.ssp import case_ssp_inputs
 
     doc = {"components": "real", "mode": "fmi", "fmu_dir": str(tmp_path / "fmus"),

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.run import load_run_config, run_config_from_dict
+from orchestrator.runfile import load_run_config, run_config_from_dict
 from scenarios.vortex_domain_study import CASES, case_config
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"

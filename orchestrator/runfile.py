@@ -1,0 +1,339 @@
+"""Run files (DESIGN.md section 5): schema, validation, configuration merging, FMU selection.
+
+A run file (TOML) names the graphs (paper levels and/or graph files), the advance ratios, the
+vortex senses, the configuration of each component and the times. It is validated completely
+before anything runs or is written: an unknown key or an out-of-range value raises
+``RunConfigError`` naming it (the command line turns that into exit code 2). See
+docs/orchestrator.md and scenarios/default.toml for every key. The protocol that runs the cases
+is orchestrator/protocol.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.errors import UsageError
+from orchestrator.graph import LEVEL_GRAPHS, Graph, GraphError, load_graph
+from orchestrator.master import make_component
+from orchestrator.trim import TrimTargets
+
+SENSES = ("positive", "negative")
+COMPONENT_SETS = ("real", "toy")
+MODES = ("fmi", "inprocess")
+KIND_TABLE = {"Rotor": "rotor", "Wake": "wake", "Vortex": "vortex"}
+#: fields the orchestrator sets itself (per case or from the graph edges)
+DERIVED_FIELDS = ("mu", "sense", "frozen", "convect_by_external", "n_probes")
+
+
+class RunConfigError(UsageError):
+    """A run file that cannot be run; the message names the key and the value (a UsageError:
+    the command line reports it as one line and exits with code 2)."""
+
+
+# -- components ------------------------------------------------------------------------------
+
+def component_classes(which: str) -> dict[str, type]:
+    if which == "toy":
+        from orchestrator.toys import TOY_KINDS
+
+        return dict(TOY_KINDS)
+    try:
+        from components.rotor import RotorComponent
+        from components.vortex import VortexComponent
+        from components.wake import WakeComponent
+    except ImportError as exc:
+        raise RunConfigError(f"components = 'real': the physics libraries are not available "
+                             f"({exc}); use components = 'toy' for a plumbing run") from exc
+    return {"Rotor": RotorComponent, "Wake": WakeComponent, "Vortex": VortexComponent}
+
+
+def config_fields(cls) -> dict[str, dataclasses.Field]:
+    return {f.name: f for f in dataclasses.fields(cls.Config)}
+
+
+def _type_ok(value, default) -> bool:
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, int):
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    return True
+
+
+# -- run configuration -------------------------------------------------------------------------
+
+@dataclass
+class TimeSpec:
+    steps_per_rev: int = 48
+    spinup_revs: int = 3
+    trim_revs: int = 2
+    trim_max_iter: int = 6
+    rotor_trim_revs: int = 4
+    settle_revs: int = 4
+    window_revs: int = 4
+
+
+@dataclass
+class OutputSpec:
+    history: bool = True
+    plots: bool = True
+    snapshots: bool = False
+    progress: bool = True
+
+
+@dataclass
+class RunConfig:
+    graphs: list[Graph]
+    mu: list[float]
+    senses: list[str]
+    components: str = "real"
+    mode: str = "fmi"
+    fmu_dir: str = "build/fmus"
+    time: TimeSpec = field(default_factory=TimeSpec)
+    targets: TrimTargets = field(default_factory=TrimTargets)
+    build: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)   # "rotor"/"wake"/"vortex" -> overrides
+    output: OutputSpec = field(default_factory=OutputSpec)
+    description: str = ""
+    source: str = "<memory>"
+    raw: dict = field(default_factory=dict)
+
+    def level_of(self, g: Graph):
+        for lv, name in LEVEL_GRAPHS.items():
+            if g.name == name:
+                return lv
+        return ""
+
+
+_TOP_KEYS = {"description", "components", "mode", "fmu_dir", "cases", "time", "trim", "build",
+             "rotor", "wake", "vortex", "output"}
+_CASE_KEYS = {"levels", "graphs", "mu", "senses"}
+_TRIM_KEYS = {"CT", "tol_CT", "tol_beta_deg"}
+
+
+def _check_keys(where, got, allowed):
+    if not isinstance(got, dict):
+        raise RunConfigError(f"{where}: expected a table, got {got!r}")
+    extra = sorted(set(got) - set(allowed))
+    if extra:
+        raise RunConfigError(f"{where}: unknown key(s) {extra}; allowed: {sorted(allowed)}")
+
+
+def _int_in(where, v, lo, hi=None):
+    if not isinstance(v, int) or isinstance(v, bool) or v < lo or (hi is not None and v > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise RunConfigError(f"{where} = {v!r}: must be an integer {rng}")
+    return v
+
+
+def _float_in(where, v, lo, hi, lo_open=False):
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+    if ok:
+        ok = (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        raise RunConfigError(f"{where} = {v!r}: must be a number in "
+                             f"{'(' if lo_open else '['}{lo}, {hi}]")
+    return float(v)
+
+
+def run_config_from_dict(data: dict, source: str = "<memory>",
+                         base_dir: Path | None = None) -> RunConfig:
+    """Validate a run document completely (raises RunConfigError naming the key)."""
+    where = f"run file {source}"
+    _check_keys(where, data, _TOP_KEYS)
+    comp = data.get("components", "real")
+    if comp not in COMPONENT_SETS:
+        raise RunConfigError(f"{where}: components = {comp!r} is not one of "
+                             f"{list(COMPONENT_SETS)}")
+    mode = data.get("mode", "fmi")
+    if mode not in MODES:
+        raise RunConfigError(f"{where}: mode = {mode!r} is not one of {list(MODES)}")
+    cases = data.get("cases", {})
+    _check_keys(f"{where} [cases]", cases, _CASE_KEYS)
+    graphs: list[Graph] = []
+    for lv in cases.get("levels", []):
+        _int_in(f"{where} [cases] levels", lv, 0, 3)
+        graphs.append(load_graph(LEVEL_GRAPHS[lv]))
+    for ref in cases.get("graphs", []):
+        if not isinstance(ref, str):
+            raise RunConfigError(f"{where} [cases] graphs: {ref!r} is not a file name")
+        p = Path(ref)
+        if base_dir is not None and not p.is_absolute() and p.suffix and not p.exists():
+            p = base_dir / p
+        try:
+            graphs.append(load_graph(p if p.suffix else ref))
+        except GraphError as exc:
+            raise RunConfigError(f"{where} [cases] graphs: {exc}") from exc
+    if not graphs:
+        raise RunConfigError(f"{where} [cases]: give at least one of levels = [...], "
+                             f"graphs = [...]")
+    names = [g.name for g in graphs]
+    if len(set(names)) != len(names):
+        raise RunConfigError(f"{where} [cases]: graph names repeat: {names}")
+    mus = cases.get("mu", [0.1])
+    if not isinstance(mus, list) or not mus:
+        raise RunConfigError(f"{where} [cases] mu = {mus!r}: must be a non-empty list")
+    mus = [_float_in(f"{where} [cases] mu", m, 0.0, 0.5) for m in mus]
+    senses = cases.get("senses", ["positive"])
+    if not isinstance(senses, list) or not senses or any(s not in SENSES for s in senses):
+        raise RunConfigError(f"{where} [cases] senses = {senses!r}: must be a non-empty list "
+                             f"of {list(SENSES)}")
+
+    ts = TimeSpec()
+    tdata = data.get("time", {})
+    _check_keys(f"{where} [time]", tdata, {f.name for f in dataclasses.fields(TimeSpec)})
+    for k, v in tdata.items():
+        lo = {"steps_per_rev": 8, "spinup_revs": 0, "window_revs": 2}.get(k, 1)
+        setattr(ts, k, _int_in(f"{where} [time] {k}", v, lo))
+
+    trim = data.get("trim", {})
+    _check_keys(f"{where} [trim]", trim, _TRIM_KEYS)
+    targets = TrimTargets(
+        CT=_float_in(f"{where} [trim] CT", trim.get("CT", 0.00449), 0.0, 0.05, lo_open=True),
+        tol_ct=_float_in(f"{where} [trim] tol_CT", trim.get("tol_CT", 0.002), 0.0, 0.1, True),
+        tol_beta=np.radians(_float_in(f"{where} [trim] tol_beta_deg",
+                                      trim.get("tol_beta_deg", 0.02), 0.0, 5.0, True)))
+
+    out = OutputSpec()
+    odata = data.get("output", {})
+    _check_keys(f"{where} [output]", odata, {f.name for f in dataclasses.fields(OutputSpec)})
+    for k, v in odata.items():
+        if not isinstance(v, bool):
+            raise RunConfigError(f"{where} [output] {k} = {v!r}: must be true or false")
+        setattr(out, k, v)
+
+    classes = component_classes(comp)
+    build = data.get("build", {})
+    _check_keys(f"{where} [build]", build, set().union(*[
+        {n for n, f in config_fields(c).items() if f.metadata.get("structural")}
+        for c in classes.values()]))
+    tables = {}
+    for kind, cls in classes.items():
+        tname = KIND_TABLE[kind]
+        t = data.get(tname, {})
+        fields_ = config_fields(cls)
+        allowed = {n for n, f in fields_.items()
+                   if not f.metadata.get("structural") and n not in DERIVED_FIELDS}
+        _check_keys(f"{where} [{tname}]", t, allowed)
+        for k, v in t.items():
+            if not _type_ok(v, fields_[k].default):
+                raise RunConfigError(f"{where} [{tname}] {k} = {v!r}: expected "
+                                     f"{type(fields_[k].default).__name__}")
+        tables[tname] = dict(t)
+    for k, v in build.items():
+        for cls in classes.values():
+            f = config_fields(cls).get(k)
+            if f is not None and not _type_ok(v, f.default):
+                raise RunConfigError(f"{where} [build] {k} = {v!r}: expected "
+                                     f"{type(f.default).__name__}")
+    cfg = RunConfig(graphs, mus, list(senses), comp, mode, data.get("fmu_dir", "build/fmus"),
+                    ts, targets, dict(build), tables, out, data.get("description", ""), source,
+                    data)
+    # build every node configuration of every case once: the components' own range checks
+    for g in graphs:
+        for mu in mus:
+            for sense in senses:
+                for name, node in g.nodes.items():
+                    params = node_params(cfg, g, name, mu, sense)
+                    try:
+                        make_component(classes[node.kind], params)
+                    except (ValueError, TypeError) as exc:
+                        raise RunConfigError(f"{where}: graph {g.name} node {name} "
+                                             f"(mu={mu}, {sense}): {exc}") from exc
+    for g in graphs:
+        rotor = g.rotor.name
+        fed = any(c.dst == rotor and c.dst_port == "v_wake" for c in g.trim_graph().resolve())
+        model = node_params(cfg, g, rotor, mus[0], senses[0]).get("inflow_model", "external")
+        if fed and model != "external":
+            # docs/architecture.md: W holds all trailed and shed vorticity; a rotor inflow model
+            # on top would count it twice
+            raise RunConfigError(f"{where} [rotor] inflow_model = {model!r}: graph {g.name} "
+                                 f"feeds the rotor the wake velocity, so the rotor must use "
+                                 f"inflow_model = 'external'")
+    n_blades = node_params(cfg, graphs[0], graphs[0].rotor.name, mus[0], senses[0]).get(
+        "n_blades", 3)
+    if ts.steps_per_rev % n_blades:
+        raise RunConfigError(f"{where} [time] steps_per_rev = {ts.steps_per_rev}: must be a "
+                             f"multiple of n_blades = {n_blades} (blade-passage filter)")
+    return cfg
+
+
+def load_run_config(path: str | Path) -> RunConfig:
+    p = Path(path)
+    if not p.is_file():
+        raise RunConfigError(f"run file {str(path)!r} not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise RunConfigError(f"run file {str(p)!r}: {exc}") from exc
+    try:
+        return run_config_from_dict(data, str(p), p.parent)
+    except GraphError as exc:
+        raise RunConfigError(str(exc)) from exc
+
+
+def node_params(cfg: RunConfig, g: Graph, name: str, mu: float, sense: str) -> dict:
+    """Configuration of one node: build (structural, shared) < component table < graph node
+    parameters < per-case and edge-derived values. Only fields the component declares."""
+    classes = component_classes(cfg.components)
+    node = g.nodes[name]
+    fields_ = config_fields(classes[node.kind])
+    build = dict(cfg.build)
+    if cfg.components == "real":
+        from fmus.config import merged_build
+
+        build = merged_build(cfg.build)
+    p = {k: v for k, v in build.items() if k in fields_}
+    p.update(cfg.tables.get(KIND_TABLE[node.kind], {}))
+    p.update(g.node_parameters()[name])
+    derived = {"mu": mu, "sense": sense}
+    nb = p.get("n_blades", fields_["n_blades"].default if "n_blades" in fields_ else None)
+    ns = p.get("n_stations", fields_["n_stations"].default if "n_stations" in fields_ else None)
+    if nb is None or ns is None:  # a component that counts probes without blades (V)
+        rotor = config_fields(classes["Rotor"])
+        nb = build.get("n_blades", rotor["n_blades"].default)
+        ns = build.get("n_stations", rotor["n_stations"].default)
+    derived["n_probes"] = int(nb) * int(ns)
+    for k, v in derived.items():
+        if k in fields_:
+            p[k] = v
+    for k in list(p):
+        f = fields_.get(k)
+        if f is not None and isinstance(f.default, float) and isinstance(p[k], int) \
+                and not isinstance(p[k], bool):
+            p[k] = float(p[k])
+    return p
+
+
+def _structural(cls, params: dict) -> dict:
+    return {n: params.get(n, f.default) for n, f in config_fields(cls).items()
+            if f.metadata.get("structural")}
+
+
+# -- FMUs ----------------------------------------------------------------------------------------
+
+def fmu_for(cfg: RunConfig, kind: str, params: dict) -> Path:
+    """Build or reuse the FMU of ``kind`` matching the structural part of ``params``."""
+    classes = component_classes(cfg.components)
+    cls = classes[kind]
+    struct = _structural(cls, params)
+    if cfg.components == "toy":
+        from orchestrator.toy_fmus import build_toy_fmus
+
+        default = _structural(cls, {})
+        if struct != default:
+            raise RunConfigError(f"toy {kind}: structural fields {struct} differ from the toy "
+                                 f"FMU build {default}")
+        return build_toy_fmus(Path(cfg.fmu_dir) / "toy", (kind,))[kind]
+    from fmus.build import build_fmu
+
+    # fmus.build caches by structural configuration and source hash
+    return Path(build_fmu(kind, struct, cfg.fmu_dir))
