@@ -15,12 +15,16 @@ from __future__ import annotations
 import argparse
 import math
 import shutil
+import sys
 import tempfile
 import time
 from ctypes import c_double, c_uint
 from pathlib import Path
 
 import numpy as np
+
+# the Probe example component is test scaffolding (tests/support/probe.py)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 _PLAIN_SLAVE = '''
 import numpy as np
@@ -80,9 +84,11 @@ def _time(fn, repeat):
 
 def bench_block(tmp: Path, repeat: int) -> None:
     from pythonfmu import FmuBuilder
+    from support.probe import register
 
     from fmus.build import build_fmu
 
+    register()
     probe = build_fmu("Probe", {"n_points": 1000}, tmp)  # u and x: 3000 values each
     fmu, vr, _, unzip = _session(probe)
     u_vr = [vr[f"u[{i + 1}]"] for i in range(3000)]
@@ -98,7 +104,7 @@ def bench_block(tmp: Path, repeat: int) -> None:
     c_get = _time(lambda: fmu.fmi2GetReal(fmu.component, x_arr, 3000, out), repeat)
     c_set = _time(lambda: fmu.fmi2SetReal(fmu.component, u_arr, 3000, inp), repeat)
     assert out_np.shape == (3000,)
-    from fmus.scripts.Probe import Probe  # the slave class itself, called without FMI
+    from support.Probe import Probe  # the slave class itself, called without FMI
 
     slave = Probe(instance_name="direct", resources=str(Path(unzip) / "resources"))
     _close(fmu, unzip)
@@ -189,8 +195,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200)
     args = ap.parse_args(argv)
+    from support.probe import ProbeComponent, register
+
     from fmus.build import ComponentMissing, component_class
-    from fmus.toy import ProbeComponent
+
+    register()
 
     with tempfile.TemporaryDirectory(prefix="bench_fmi_") as tmp:
         tmp = Path(tmp)

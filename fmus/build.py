@@ -34,12 +34,14 @@ COMPONENTS: dict[str, tuple[str, str]] = {
     "Rotor": ("components.rotor", "RotorComponent"),
     "Wake": ("components.wake.component", "WakeComponent"),
     "Vortex": ("components.vortex.component", "VortexComponent"),
-    "Probe": ("fmus.toy", "ProbeComponent"),
 }
 #: the FMUs ``encounter build-fmus`` builds by default
 DEFAULT_FMUS = ("Rotor", "Wake", "Vortex")
 DEFAULT_OUT = Path("build") / "fmus"
 SCRIPTS = Path(__file__).parent / "scripts"
+#: FMU scripts kept elsewhere than SCRIPTS/<name>.py (the tests register their Probe example:
+#: tests/support/probe.py)
+SCRIPT_FILES: dict[str, Path] = {}
 PROJECT_ROOT = Path(fmus.__file__).resolve().parent.parent
 
 
@@ -67,7 +69,6 @@ SOURCES: dict[str, tuple[str, ...]] = {
     "Rotor": ("components/rotor",),
     "Wake": ("components/wake",),
     "Vortex": ("components/vortex", "components/wake"),  # V reuses W's solvers
-    "Probe": (),
 }
 
 
@@ -154,7 +155,8 @@ def build_fmu(component_name: str, build_config: dict | None = None, out_dir=DEF
                                         "build_config": stored_build,
                                         "signature": signature}, indent=1, sort_keys=True))
         partial = out_dir / f".{path.stem}.{os.getpid()}.partial.fmu"
-        FmuBuilder.build_FMU(SCRIPTS / f"{component_name}.py", dest=partial,
+        FmuBuilder.build_FMU(SCRIPT_FILES.get(component_name, SCRIPTS / f"{component_name}.py"),
+                             dest=partial,
                              project_files=[cfg_file])
         os.replace(partial, path)
     manifest = {

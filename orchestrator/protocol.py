@@ -42,7 +42,7 @@ from orchestrator.runfile import (
     fmu_for,
     node_params,
 )
-from orchestrator.trim import initial_controls, last_rev_means, newton_trim
+from orchestrator.trim import initial_controls, last_rev_means, trim_rotor_node
 
 CONTROLS = ("theta0", "theta1c", "theta1s")
 
@@ -268,9 +268,11 @@ class Case:
 
     def rotor_trim(self, controls, inflow: np.ndarray | None, t0: float):
         """Trim the rotor alone in the frozen periodic inflow table (steps_per_rev, 3P), row i
-        the v_wake block used for the step from t = i dt (mod one revolution)."""
+        the v_wake block used for the step from t = i dt (mod one revolution): with the rotor
+        library in process or through the master's calls on a fresh rotor node
+        (``RunConfig.rotor_trim``, orchestrator/trim.py)."""
         cfg, spr = self.cfg, self.spr
-        if cfg.components == "real":
+        if self.rotor_trim_path() == "library":
             from components.rotor import PeriodicInflow, trim
 
             ext = None
@@ -280,9 +282,16 @@ class Case:
                        steps_per_rev=spr, tol_ct=0.5 * cfg.targets.tol_ct,
                        tol_beta=0.5 * cfg.targets.tol_beta, initial=controls)
             return (res.theta0, res.theta1c, res.theta1s)
-        x, _, _, _ = newton_trim(self.make_rotor_inprocess, controls, cfg.targets, spr, inflow,
-                                 revs=cfg.time.rotor_trim_revs, t0=t0)
-        return x
+        return trim_rotor_node(self.make_node(self.rotor), cfg.targets, spr, inflow, controls)
+
+    def rotor_trim_path(self) -> str:
+        """"library" or "master" (``RunConfig.rotor_trim`` with "auto" resolved)."""
+        if self.cfg.rotor_trim != "auto":
+            return self.cfg.rotor_trim
+        from components.rotor import RotorComponent
+
+        own = issubclass(self.classes["Rotor"], RotorComponent)
+        return "library" if own and self.cfg.mode == "inprocess" else "master"
 
     def inflow_feedback(self, ct: float) -> float:
         """1 + (sigma a / 4) d lambda / d C_T with lambda from Glauert's momentum theory

@@ -23,7 +23,6 @@ from orchestrator.master import make_component
 from orchestrator.trim import TrimTargets
 
 SENSES = ("positive", "negative")
-COMPONENT_SETS = ("real", "toy")
 MODES = ("fmi", "inprocess")
 KIND_TABLE = {"Rotor": "rotor", "Wake": "wake", "Vortex": "vortex"}
 #: fields the orchestrator sets itself (per case or from the graph edges)
@@ -37,18 +36,38 @@ class RunConfigError(UsageError):
 
 # -- components ------------------------------------------------------------------------------
 
-def component_classes(which: str) -> dict[str, type]:
-    if which == "toy":
-        from orchestrator.toys import TOY_KINDS
+def component_set(which: str):
+    """The module behind ``components = which``: "real" is the project's components
+    (components.rotor, .wake, .vortex; FMUs by fmus.build); any other value names an importable
+    module with ``COMPONENTS`` ({"Rotor": cls, "Wake": cls, "Vortex": cls}) and
+    ``fmu_for(kind, structural, fmu_dir) -> Path`` (e.g. the tests' toys, support.toys)."""
+    if which == "real":
+        return None
+    import importlib
 
-        return dict(TOY_KINDS)
+    try:
+        module = importlib.import_module(which)
+    except ImportError as exc:
+        raise RunConfigError(f"components = {which!r}: not 'real' and not an importable "
+                             f"module ({exc})") from exc
+    if not isinstance(getattr(module, "COMPONENTS", None), dict) or not callable(
+            getattr(module, "fmu_for", None)):
+        raise RunConfigError(f"components = {which!r}: the module has no COMPONENTS dict and "
+                             f"fmu_for function")
+    return module
+
+
+def component_classes(which: str) -> dict[str, type]:
+    module = component_set(which)
+    if module is not None:
+        return dict(module.COMPONENTS)
     try:
         from components.rotor import RotorComponent
         from components.vortex import VortexComponent
         from components.wake import WakeComponent
     except ImportError as exc:
         raise RunConfigError(f"components = 'real': the physics libraries are not available "
-                             f"({exc}); use components = 'toy' for a plumbing run") from exc
+                             f"({exc})") from exc
     return {"Rotor": RotorComponent, "Wake": WakeComponent, "Vortex": VortexComponent}
 
 
@@ -76,7 +95,6 @@ class TimeSpec:
     spinup_revs: int = 3
     trim_revs: int = 2
     trim_max_iter: int = 6
-    rotor_trim_revs: int = 4
     settle_revs: int = 4
     window_revs: int = 4
 
@@ -105,6 +123,7 @@ class RunConfig:
     description: str = ""
     source: str = "<memory>"
     raw: dict = field(default_factory=dict)
+    rotor_trim: str = "auto"
 
     def level_of(self, g: Graph):
         for lv, name in LEVEL_GRAPHS.items():
@@ -116,7 +135,12 @@ class RunConfig:
 _TOP_KEYS = {"description", "components", "mode", "fmu_dir", "cases", "time", "trim", "build",
              "rotor", "wake", "vortex", "output"}
 _CASE_KEYS = {"levels", "graphs", "mu", "senses"}
-_TRIM_KEYS = {"CT", "tol_CT", "tol_beta_deg"}
+_TRIM_KEYS = {"CT", "tol_CT", "tol_beta_deg", "rotor_trim"}
+#: how the rotor alone is trimmed in the recorded inflow (orchestrator/trim.py): "library" in
+#: process with components.rotor.trim (the fast path), "master" through the master's calls on
+#: the run's rotor node (an FMU in FMI mode: any rotor FMU with A's ports), "auto": "library"
+#: in process with the library's rotor, "master" otherwise
+ROTOR_TRIMS = ("auto", "library", "master")
 
 
 def _check_keys(where, got, allowed):
@@ -150,9 +174,8 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     where = f"run file {source}"
     _check_keys(where, data, _TOP_KEYS)
     comp = data.get("components", "real")
-    if comp not in COMPONENT_SETS:
-        raise RunConfigError(f"{where}: components = {comp!r} is not one of "
-                             f"{list(COMPONENT_SETS)}")
+    if not isinstance(comp, str):
+        raise RunConfigError(f"{where}: components = {comp!r}: expected 'real' or a module name")
     mode = data.get("mode", "fmi")
     if mode not in MODES:
         raise RunConfigError(f"{where}: mode = {mode!r} is not one of {list(MODES)}")
@@ -202,6 +225,11 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
         tol_beta=np.radians(_float_in(f"{where} [trim] tol_beta_deg",
                                       trim.get("tol_beta_deg", 0.02), 0.0, 5.0, True)))
 
+    rotor_trim = trim.get("rotor_trim", "auto")
+    if rotor_trim not in ROTOR_TRIMS:
+        raise RunConfigError(f"{where} [trim] rotor_trim = {rotor_trim!r} is not one of "
+                             f"{list(ROTOR_TRIMS)}")
+
     out = OutputSpec()
     odata = data.get("output", {})
     _check_keys(f"{where} [output]", odata, {f.name for f in dataclasses.fields(OutputSpec)})
@@ -236,7 +264,7 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
                                      f"{type(f.default).__name__}")
     cfg = RunConfig(graphs, mus, list(senses), comp, mode, data.get("fmu_dir", "build/fmus"),
                     ts, targets, dict(build), tables, out, data.get("description", ""), source,
-                    data)
+                    data, rotor_trim)
     # build every node configuration of every case once: the components' own range checks
     for g in graphs:
         for mu in mus:
@@ -325,14 +353,12 @@ def fmu_for(cfg: RunConfig, kind: str, params: dict) -> Path:
     classes = component_classes(cfg.components)
     cls = classes[kind]
     struct = _structural(cls, params)
-    if cfg.components == "toy":
-        from orchestrator.toy_fmus import build_toy_fmus
-
-        default = _structural(cls, {})
-        if struct != default:
-            raise RunConfigError(f"toy {kind}: structural fields {struct} differ from the toy "
-                                 f"FMU build {default}")
-        return build_toy_fmus(Path(cfg.fmu_dir) / "toy", (kind,))[kind]
+    module = component_set(cfg.components)
+    if module is not None:
+        try:
+            return Path(module.fmu_for(kind, struct, cfg.fmu_dir))
+        except ValueError as exc:
+            raise RunConfigError(str(exc)) from exc
     from fmus.build import build_fmu
 
     # fmus.build caches by structural configuration and source hash

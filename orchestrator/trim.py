@@ -1,16 +1,18 @@
 """Trim of the rotor to C_T* with zero cyclic flapping (DESIGN.md section 2).
 
-The coupled trim (orchestrator/run.py) alternates two steps until the coupled rotor and wake
-meet the targets:
+The coupled trim (``Case.trim`` in orchestrator/protocol.py) alternates two steps until the
+coupled rotor and wake meet the targets:
 
 1. run the rotor and its wake (no vortex) coupled with the current controls for some
    revolutions and record the wake velocity at the blades over the last revolution;
 2. trim the rotor alone in that frozen, azimuth-periodic inflow (this module): Newton's method
-   on (theta0, theta1c, theta1s) -> (C_T, beta1c, beta1s), the Jacobian by forward differences,
-   each evaluation a fresh in-process rotor run of ``revs`` revolutions averaged over the last.
+   on (theta0, theta1c, theta1s) -> (C_T, beta1c, beta1s), the Jacobian by forward differences
+   from the settled state (restored after each), each evaluation run until the revolution
+   averages settle.
 
-Step 2 uses the rotor library's own ``trim`` when it offers a frozen periodic inflow option
-(components.rotor), and this Newton iteration otherwise.
+Step 2 is the rotor library's iteration (``components.rotor.trim_plant``): in process on the
+library's rotor with a ``PeriodicInflow`` (the fast path), or on any rotor node through the
+master's FMI calls (``NodePlant``: inputs, outputs, steps, FMU state save/restore).
 
 Targets: |C_T/C_T* - 1| < tol_ct, |beta1c|, |beta1s| < tol_beta (rad).
 """
@@ -22,8 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestrator.graph import Connection
-from orchestrator.master import InProcessNode, Master
+from orchestrator.master import Master
 from orchestrator.recording import Recorder
+
+CONTROLS = ("theta0", "theta1c", "theta1s")
 
 
 @dataclass
@@ -56,54 +60,76 @@ def last_rev_means(rec: Recorder, spr: int) -> dict:
     return {k: float(np.mean(rec.channel(k)[s])) for k in ("CT", "beta0", "beta1c", "beta1s")}
 
 
-def rotor_alone_response(make_rotor, controls, steps_per_rev: int, revs: int,
-                         inflow: np.ndarray | None, t0: float = 0.0) -> dict:
-    """Means over the last of ``revs`` revolutions of the rotor alone with the given controls and
-    a frozen periodic v_wake (table (steps_per_rev, 3P), replayed by step number)."""
-    comp = make_rotor()
-    node = InProcessNode("A", comp)
-    replays = {}
-    conns = []
-    if inflow is not None:
-        c = Connection("inflow", "v_probe", "A", "v_wake", "frozen")
-        conns.append(c)
-        replays[c] = inflow
-    ctrl = {("A", p): v for p, v in zip(("theta0", "theta1c", "theta1s"), controls)}
-    m = Master({"A": node}, conns, 2 * np.pi / steps_per_rev, steps_per_rev, replays=replays,
-               record_ports={"A": Recorder.rotor_ports()}, controls=ctrl)
-    rec = Recorder(revs * steps_per_rev + 1, "A", len(comp.outputs["beta"]))
-    m.initialize(t0)
-    rec.sample(m)
-    m.run(revs * steps_per_rev, observer=rec.sample)
-    m.terminate()
-    return last_rev_means(rec, steps_per_rev)
+class NodePlant:
+    """A rotor node (an FMU or in process) seen by ``components.rotor.trim_plant`` through the
+    master's calls only: the controls set as inputs, v_wake replayed from a table (shape
+    (steps_per_rev, 3P), row i for the step from t = i dt), the averages read from the outputs
+    CT, CQ, beta0, beta1c, beta1s after each step, and the node's state saved and restored
+    (fmi2Get/Set/SerializeFMUstate for an FMU) when the node can. So any rotor FMU with A's
+    ports can be trimmed. The plant owns the node: call ``terminate()`` when done."""
+
+    def __init__(self, node, steps_per_rev: int, inflow: np.ndarray | None, controls):
+        from components.rotor.trim import AVERAGED
+
+        self.averaged = AVERAGED
+        self.name = node.name
+        self.node = node
+        self.spr = int(steps_per_rev)
+        conns, replays = [], {}
+        if inflow is not None:
+            c = Connection("inflow", "v_probe", self.name, "v_wake", "frozen")
+            conns.append(c)
+            replays[c] = inflow
+        ctrl = {(self.name, p): float(v) for p, v in zip(CONTROLS, controls)}
+        self.master = Master({self.name: node}, conns, 2 * np.pi / self.spr, self.spr,
+                             replays=replays, record_ports={self.name: list(AVERAGED)},
+                             controls=ctrl)
+        self.master.initialize(0.0)
+        md = getattr(node, "model_description", None)
+        cs = getattr(md, "coSimulation", None)
+        self.can_save = md is None or bool(getattr(cs, "canGetAndSetFMUstate", False))
+
+    def set_controls(self, v) -> None:
+        for p, val in zip(CONTROLS, v):
+            self.master.set_control(self.name, p, float(val))
+        self.node.write_inputs()
+
+    def revolution(self) -> dict:
+        m = self.master
+        outs = [m.value(self.name, q) for q in self.averaged]
+        acc = np.zeros(len(outs))
+        for _ in range(self.spr):
+            m.step()
+            for i, out in enumerate(outs):
+                acc[i] += out[0]
+        acc /= self.spr
+        return {q: float(acc[i]) for i, q in enumerate(self.averaged)}
+
+    def get_state(self):
+        if not self.can_save:
+            return None
+        return (self.node.save_state(), self.master.t)
+
+    def set_state(self, state) -> None:
+        saved, t = state
+        self.node.restore_state(saved)
+        self.master.resync(t)
+
+    def terminate(self) -> None:
+        self.master.terminate()
 
 
-def newton_trim(make_rotor, controls0, targets: TrimTargets, steps_per_rev: int,
-                inflow: np.ndarray | None, revs: int = 4, max_iter: int = 6,
-                delta: float = np.radians(0.2), t0: float = 0.0):
-    """Trim the rotor alone in a frozen periodic inflow. Returns (controls, means, converged,
-    iterations)."""
-    x = np.array(controls0, dtype=float)
-    m = rotor_alone_response(make_rotor, x, steps_per_rev, revs, inflow, t0)
-    for it in range(1, max_iter + 1):
-        e = targets.errors(m)
-        if targets.met(m):
-            return tuple(x), m, True, it - 1
-        jac = np.zeros((3, 3))
-        for j in range(3):
-            xp = x.copy()
-            xp[j] += delta
-            mp = rotor_alone_response(make_rotor, xp, steps_per_rev, revs, inflow, t0)
-            jac[:, j] = (targets.errors(mp) - e) / delta
-        try:
-            dx = np.linalg.solve(jac, -e)
-        except np.linalg.LinAlgError as exc:
-            raise RuntimeError(f"trim: singular control Jacobian {jac.tolist()}") from exc
-        # limit the step: the response is nearly linear only over a few degrees
-        lim = np.radians(3.0)
-        if np.max(np.abs(dx)) > lim:
-            dx *= lim / np.max(np.abs(dx))
-        x = x + dx
-        m = rotor_alone_response(make_rotor, x, steps_per_rev, revs, inflow, t0)
-    return tuple(x), m, targets.met(m), max_iter
+def trim_rotor_node(node, targets: TrimTargets, steps_per_rev: int, inflow: np.ndarray | None,
+                    controls0) -> tuple[float, float, float]:
+    """Trim a fresh rotor node alone in a frozen periodic inflow table with the rotor
+    library's iteration (``components.rotor.trim_plant``, the same tolerances as the in-process
+    fast path: half the targets'), through the master's calls only; the node is terminated."""
+    from components.rotor.trim import trim_plant
+
+    plant = NodePlant(node, steps_per_rev, inflow, controls0)
+    try:
+        x, _, _, _, _ = trim_plant(plant, targets.CT, controls0, tol_ct=0.5 * targets.tol_ct,
+                                   tol_beta=0.5 * targets.tol_beta)
+    finally:
+        plant.terminate()
+    return tuple(float(c) for c in x)

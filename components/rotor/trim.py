@@ -131,16 +131,41 @@ def run_revolutions(comp: RotorComponent, n_revs: int, steps_per_rev: int, *,
     return result
 
 
-def revolution_average(comp: RotorComponent, steps_per_rev: int = 72, *,
-                       external_inflow=None, vortex_field=None, tol_ct: float = 2e-5,
-                       tol_beta: float = math.radians(0.002), min_revs: int = 2,
-                       max_revs: int = 60) -> dict:
-    """Run until successive revolution averages agree (|d CT| < tol_ct, |d beta| < tol_beta)
-    and return the last one, with 'revs' and 'settled'."""
+class ComponentPlant:
+    """The in-process rotor as ``trim_plant`` sees it: controls in, the averages of one
+    revolution out (``run_revolutions``), its state saved and restored (get/set_state)."""
+
+    def __init__(self, comp: RotorComponent, steps_per_rev: int, external_inflow=None,
+                 vortex_field=None):
+        self.comp = comp
+        self.steps_per_rev = steps_per_rev
+        self.external_inflow = external_inflow
+        self.vortex_field = vortex_field
+
+    def set_controls(self, v) -> None:
+        inp = self.comp.inputs
+        inp["theta0"][0], inp["theta1c"][0], inp["theta1s"][0] = v
+
+    def revolution(self) -> dict:
+        return run_revolutions(self.comp, 1, self.steps_per_rev,
+                               external_inflow=self.external_inflow,
+                               vortex_field=self.vortex_field)
+
+    def get_state(self):
+        return self.comp.get_state()
+
+    def set_state(self, state) -> None:
+        self.comp.set_state(state)
+
+
+def settle_average(plant, *, tol_ct: float = 2e-5, tol_beta: float = math.radians(0.002),
+                   min_revs: int = 2, max_revs: int = 60) -> dict:
+    """Run a plant (``ComponentPlant`` or any object with ``revolution()``) until successive
+    revolution averages agree (|d CT| < tol_ct, |d beta| < tol_beta) and return the last one,
+    with 'revs' and 'settled'."""
     prev = None
     for rev in range(1, max_revs + 1):
-        cur = run_revolutions(comp, 1, steps_per_rev, external_inflow=external_inflow,
-                              vortex_field=vortex_field)
+        cur = plant.revolution()
         if prev is not None and rev >= min_revs:
             if (abs(cur["CT"] - prev["CT"]) < tol_ct
                     and all(abs(cur[b] - prev[b]) < tol_beta
@@ -150,6 +175,16 @@ def revolution_average(comp: RotorComponent, steps_per_rev: int = 72, *,
         prev = cur
     cur.update(revs=max_revs, settled=False)
     return cur
+
+
+def revolution_average(comp: RotorComponent, steps_per_rev: int = 72, *,
+                       external_inflow=None, vortex_field=None, tol_ct: float = 2e-5,
+                       tol_beta: float = math.radians(0.002), min_revs: int = 2,
+                       max_revs: int = 60) -> dict:
+    """``settle_average`` of the in-process rotor."""
+    return settle_average(ComponentPlant(comp, steps_per_rev, external_inflow, vortex_field),
+                          tol_ct=tol_ct, tol_beta=tol_beta, min_revs=min_revs,
+                          max_revs=max_revs)
 
 
 @dataclass
@@ -229,21 +264,40 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
     if x.shape != (3,) or not np.all(np.isfinite(x)):
         raise ValueError(f"Rotor.trim: initial controls {x!r} must be three finite numbers")
 
-    def set_controls(v):
-        comp.inputs["theta0"][0], comp.inputs["theta1c"][0], comp.inputs["theta1s"][0] = v
-
-    set_controls(x)
+    plant = ComponentPlant(comp, steps_per_rev, external_inflow)
+    plant.set_controls(x)
     if not getattr(comp, "_initialized", False):
         if external_inflow is not None:
             comp.inputs["v_wake"][:] = external_inflow(0.0)
         comp.initialize(0.0, dt)
-    settle = {"steps_per_rev": steps_per_rev, "external_inflow": external_inflow,
-              "tol_ct": 0.05 * tol_ct * target_CT, "tol_beta": 0.05 * tol_beta,
+    x, avg, it, ok, history = trim_plant(plant, target_CT, x, tol_ct=tol_ct, tol_beta=tol_beta,
+                                         max_iter=max_iter, fd_step=fd_step,
+                                         max_control_step=max_control_step,
+                                         max_settle_revs=max_settle_revs)
+    return TrimResult(theta0=float(x[0]), theta1c=float(x[1]), theta1s=float(x[2]),
+                      CT=avg["CT"], CQ=avg["CQ"], beta0=avg["beta0"], beta1c=avg["beta1c"],
+                      beta1s=avg["beta1s"], iterations=it, converged=ok,
+                      inflow=comp.inflow_state, history=history, component=comp)
+
+
+def trim_plant(plant, target_CT: float, initial, *, tol_ct: float = 0.001,  # noqa: N803
+               tol_beta: float = math.radians(0.01), max_iter: int = 20,
+               fd_step: float = math.radians(0.25), max_control_step: float = math.radians(4.0),
+               max_settle_revs: int = 60):
+    """The trim iteration of the module docstring on any rotor seen through a plant: an object
+    with ``set_controls(v)``, ``revolution()`` (the averages of AVERAGED over one more
+    revolution) and ``get_state()`` / ``set_state(s)`` (``get_state`` may return None when the
+    rotor cannot save its state: the Jacobian's perturbed runs then continue from each other,
+    which the settling to ``settle_average``'s tolerance makes harmless). The plant is
+    initialised and holds ``initial``. Returns (controls, averages, iterations, converged,
+    history); on return the plant holds the trimmed controls."""
+    x = np.asarray(initial, dtype=float).copy()
+    settle = {"tol_ct": 0.05 * tol_ct * target_CT, "tol_beta": 0.05 * tol_beta,
               "max_revs": max_settle_revs}
 
     def evaluate(v):
-        set_controls(v)
-        avg = revolution_average(comp, **settle)
+        plant.set_controls(v)
+        avg = settle_average(plant, **settle)
         res = np.array([avg["CT"] / target_CT - 1.0, avg["beta1c"], avg["beta1s"]])
         return res, avg
 
@@ -251,15 +305,16 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
         return abs(res[0]) < tol_ct and abs(res[1]) < tol_beta and abs(res[2]) < tol_beta
 
     def jacobian(v, res0):
-        base = comp.get_state()
+        base = plant.get_state()
         jac = np.empty((3, 3))
         for i in range(3):
             vp = v.copy()
             vp[i] += fd_step
             res_i, _ = evaluate(vp)
             jac[:, i] = (res_i - res0) / fd_step
-            comp.set_state(base)
-        set_controls(v)
+            if base is not None:
+                plant.set_state(base)
+        plant.set_controls(v)
         return jac
 
     history = []
@@ -292,11 +347,10 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
         x, res = x_new, res_new
         if not np.all(np.isfinite(x)):
             raise ComponentError(f"Rotor.trim: controls became non-finite {x.tolist()}")
-    set_controls(x)
-    return TrimResult(theta0=float(x[0]), theta1c=float(x[1]), theta1s=float(x[2]),
-                      CT=avg["CT"], CQ=avg["CQ"], beta0=avg["beta0"], beta1c=avg["beta1c"],
-                      beta1s=avg["beta1s"], iterations=it, converged=bool(converged(res)),
-                      inflow=comp.inflow_state, history=history, component=comp)
+    plant.set_controls(x)
+    return x, avg, it, bool(converged(res)), history
+
+
 
 
 def _scale(tol_ct: float, tol_beta: float) -> np.ndarray:

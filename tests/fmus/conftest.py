@@ -17,8 +17,11 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     free,
 )
+from support.probe import register as register_probe
 
 from fmus.build import build_fmu
+
+register_probe()  # the Probe FMU is test scaffolding: fmus.build learns of it here
 
 PROBE_BUILD = {"n_points": 3}
 

@@ -18,8 +18,7 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimManipulator import CosimManipulator
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
-
-from fmus.toy import ProbeComponent, ProbeConfig
+from support.probe import ProbeComponent, ProbeConfig
 
 N = 3  # conftest.PROBE_BUILD
 STEP_NS = 50_000_000  # 0.05 time units (1/Omega)

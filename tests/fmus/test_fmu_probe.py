@@ -1,9 +1,9 @@
-"""The adapter and builder on the Probe example component (fmus/toy.py), through fmpy.
+"""The adapter and builder on the Probe example component (tests/support/probe.py), through fmpy.
 
 The reference for every FMU number is the component library itself, called directly with the
 same parameters, inputs and times: the adapter must only move numbers, so equality is exact.
 Where a test also checks the numbers' physics, the expected value is the closed-form solution
-of the toy's linear ODE dx/dt = g s u - k x (module docstring of fmus/toy.py).
+of the toy's linear ODE dx/dt = g s u - k x (module docstring of tests/support/probe.py).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard
 from fmpy.validation import validate_fmu
+from support.probe import ProbeComponent, ProbeConfig
 
 from fmus.build import build_fmu, find_fmu, fmu_path, fmu_stem
-from fmus.toy import ProbeComponent, ProbeConfig
 
 N = 3  # PROBE_BUILD in conftest.py
 

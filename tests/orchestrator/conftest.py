@@ -7,18 +7,18 @@ import copy
 import pytest
 
 TOY_RUN = {
-    "components": "toy",
+    "components": "support.toys",
     "mode": "inprocess",
     "cases": {"levels": [0, 1, 2, 3], "mu": [0.1], "senses": ["positive"]},
     "time": {"steps_per_rev": 24, "spinup_revs": 2, "trim_revs": 2, "trim_max_iter": 5,
-             "rotor_trim_revs": 4, "settle_revs": 2, "window_revs": 2},
+             "settle_revs": 2, "window_revs": 2},
     "output": {"plots": False, "progress": False, "history": True},
 }
 
 
 @pytest.fixture(scope="session")
 def toy_fmu_dir(tmp_path_factory):
-    from orchestrator.toy_fmus import build_toy_fmus
+    from support.toy_fmus import build_toy_fmus
 
     d = tmp_path_factory.mktemp("fmus")
     build_toy_fmus(d / "toy")

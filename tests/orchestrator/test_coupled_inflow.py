@@ -23,7 +23,7 @@ import pytest
 
 from components.rotor import rigid_blade_points
 from components.wake.component import WakeComponent, WakeConfig
-from scenarios.validate_inflow import CT_STAR, glauert, run_case, skew_gradients
+from orchestrator.validation import CT_STAR, glauert, run_case, skew_gradients
 
 TOL = 0.15   # DESIGN.md section 7 / the issue: mean inflow within 15 %
 
@@ -142,7 +142,7 @@ def test_forward_flight_mean_inflow_on_the_default_grid():
     # 20 stations, 72 steps a revolution; scenarios/default.toml), mu = 0.2 only (25-35 s on a
     # quiet machine). Glauert, kappa = 1, 15 % (the issue); measured 0.907, k_x 0.99 (Coleman
     # 0.95, Drees 1.16). mu = 0.1 and 0.3 (0.934, 0.946) are in docs/wake.md.
-    from scenarios.validate_inflow import HERE
+    from orchestrator.validation import SCENARIOS as HERE
 
     m = run_case(0.2, HERE / "default.toml")
     print(f"default grid mu=0.2: ratio={m['ratio']:.3f} kx={m['kx']:.3f} wall={m['wall']:.1f}s")

@@ -1,6 +1,6 @@
 """The Jacobi masters: the FMI master (fmpy FMU2Slave over the project's adapter) gives the same
 numbers as the in-process master, frozen links replay by step number, the protocol is
-deterministic. Plumbing is exercised on the toy components of orchestrator/toys.py (their
+deterministic. Plumbing is exercised on the toy components of tests/support/toys.py (their
 physics is not under test)."""
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from support.toys import TOY_KINDS
 
 from components.common import Component, Port, param
 from orchestrator.graph import Connection, load_graph
@@ -17,7 +18,6 @@ from orchestrator.master import FmiNode, InProcessNode, Master, make_component
 from orchestrator.protocol import Case, run_all
 from orchestrator.recording import Recorder
 from orchestrator.runfile import run_config_from_dict
-from orchestrator.toys import TOY_KINDS
 
 SPR = 24
 DT = 2 * np.pi / SPR

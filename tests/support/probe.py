@@ -115,3 +115,14 @@ class ProbeComponent(Component):
         self._x = np.array(state["x"], dtype=float).reshape(self.config.n_points, 3)
         self._t = float(state["t"])
         self._publish()
+
+
+def register() -> None:
+    """Make ``fmus.build`` know the Probe FMU (component, sources for the cache key, script)."""
+    from pathlib import Path
+
+    from fmus import build
+
+    build.COMPONENTS["Probe"] = ("support.probe", "ProbeComponent")
+    build.SOURCES["Probe"] = ("tests/support",)
+    build.SCRIPT_FILES["Probe"] = Path(__file__).with_name("Probe.py")

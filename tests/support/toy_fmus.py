@@ -1,4 +1,4 @@
-"""Build FMUs of the toy components (orchestrator/toys.py) with the project's generic adapter
+"""Build FMUs of the toy components (tests/support/toys.py) with the project's generic adapter
 (fmus/adapter.py), for tests of the FMI master and the SSP export that must not depend on the
 physics libraries. The toys are built with their default (structural) configuration."""
 
@@ -9,9 +9,9 @@ from pathlib import Path
 
 TOY_CLASSES = {"Rotor": "ToyRotor", "Wake": "ToyWake", "Vortex": "ToyVortex"}
 
-_SCRIPT = '''"""FMU script of the toy {kind} (orchestrator.toys.{cls}), built by toy_fmus."""
+_SCRIPT = '''"""FMU script of the toy {kind} (support.toys.{cls}), built by toy_fmus."""
 from fmus.adapter import ComponentSlave
-from orchestrator.toys import {cls}
+from support.toys import {cls}
 
 
 class Toy{kind}(ComponentSlave):

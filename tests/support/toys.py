@@ -326,3 +326,21 @@ for _cls in (ToyRotor, ToyWake, ToyVortex):
     _cls.set_state = _set_state
 
 TOY_KINDS = {"Rotor": ToyRotor, "Wake": ToyWake, "Vortex": ToyVortex}
+
+# -- the component set of run files with components = "support.toys" (orchestrator/runfile.py)
+COMPONENTS = TOY_KINDS
+
+
+def fmu_for(kind: str, structural: dict, fmu_dir):
+    """The toy FMU of ``kind``, built once into fmu_dir/toy with the default structure."""
+    import dataclasses
+    from pathlib import Path
+
+    from support.toy_fmus import build_toy_fmus
+
+    default = {f.name: f.default for f in dataclasses.fields(TOY_KINDS[kind].Config)
+               if f.metadata.get("structural")}
+    if structural != default:
+        raise ValueError(f"toy {kind}: structural fields {structural} differ from the toy FMU "
+                         f"build {default}")
+    return build_toy_fmus(Path(fmu_dir) / "toy", (kind,))[kind]
