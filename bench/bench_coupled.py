@@ -70,8 +70,8 @@ def main(argv=None) -> int:
     from orchestrator.graph import load_graph
 
     g = load_graph(f"level{args.level}")
-    if g.frozen_connections():
-        raise SystemExit("bench: choose a level without frozen links (0-2)")
+    if g.replay_connections():
+        raise SystemExit("bench: choose a level without replay links (0-2)")
     orders = [args.order] if args.order else [["inprocess", "fmi"], ["fmi", "inprocess"]]
     ratios = []
     for order in orders:

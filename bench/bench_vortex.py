@@ -27,7 +27,7 @@ def downwash(nodes: np.ndarray) -> np.ndarray:
 
 def bench_step(frozen: bool, flow: bool, reference_motion: str = "ends", n: int = 40,
                **grid) -> tuple[float, float]:
-    comp = VortexComponent(VortexConfig(frozen=frozen, mu=0.05, reference_motion=reference_motion,
+    comp = VortexComponent(VortexConfig(free=not frozen, mu=0.05, reference_motion=reference_motion,
                                         **grid))
     comp.initialize(0.0)
     if flow:
@@ -65,7 +65,7 @@ def main() -> None:
         base = base or wall
         print(f"  do_step, {label:40s}: {wall * 1e3:7.2f} ms wall, {cpu * 1e3:7.2f} ms CPU "
               f"({wall / base:6.1f} x frozen; {wall * 72:5.2f} s a revolution)")
-    comp = VortexComponent(VortexConfig(frozen=False, mu=0.05))
+    comp = VortexComponent(VortexConfig(free=True, mu=0.05))
     comp.initialize(0.0)
     solver = comp.solver
     delta = np.random.default_rng(0).normal(size=(3, *comp.grid.shape)) * 1e-3

@@ -19,7 +19,7 @@ A graph file (TOML) names component instances (nodes) and the velocity links bet
     from = "W"
     to = "A"
     type = "velocity"             # velocity (default) | source
-    mode = "live"                 # live (default) | frozen
+    mode = "live"                 # live (default) | replay
 
     [[connections]]               # optional explicit port links, "node.port"
     from = "A.psi"
@@ -34,12 +34,14 @@ V -> W velocity    V.v_lattice -> W.v_ext   (W parameter convect_by_external = t
 W -> V velocity    W.v_lattice -> V.v_ext
 A -> W source      A.ll_x0, A.ll_x1, A.ll_gamma -> W (same names)
 W -> W, V -> V     self-induction, realised as component parameters (no data round trip):
-                   a Vortex without any incoming velocity edge is frozen (frozen = true,
-                   v(omega_V) is Eq. 21 for all time); a Wake always convects itself.
+                   a Vortex with an incoming velocity edge is free (free = true, Eq. 15
+                   solved), one without is not (v(omega_V) is Eq. 21 for all time); a Wake
+                   always convects itself.
 =================  ============================================================
 
-A frozen edge replays, periodically in azimuth, what the provider delivered over the last
-trim revolution; only W -> A velocity can be frozen, because the trim runs the rotor and its
+A replay edge replays, periodically in azimuth, what the provider delivered over the last
+trim revolution (the wake "frozen at trim" of level 3); only W -> A velocity can be a replay,
+because the trim runs the rotor and its
 wake without the vortex (DESIGN.md section 2), so nothing else has a trim record.
 """
 
@@ -72,7 +74,7 @@ KIND_PORTS: dict[str, dict[str, tuple[str, ...]]] = {
 CONTROL_PORTS = ("theta0", "theta1c", "theta1s")
 
 EDGE_TYPES = ("velocity", "source")
-EDGE_MODES = ("live", "frozen")
+EDGE_MODES = ("live", "replay")
 
 #: (provider kind, consumer kind) -> (list of (src port on provider, dst port on consumer),
 #: list of (src port on consumer, dst port on provider)) for velocity edges
@@ -128,7 +130,7 @@ class Connection:
     mode: str = "live"
 
     def __str__(self) -> str:
-        tag = " (frozen)" if self.mode == "frozen" else ""
+        tag = " (replay)" if self.mode == "replay" else ""
         return f"{self.src}.{self.src_port} -> {self.dst}.{self.dst_port}{tag}"
 
 
@@ -177,7 +179,7 @@ class Graph:
             if n.kind == "Wake":
                 p["convect_by_external"] = any(not e.is_self for e in incoming)
             elif n.kind == "Vortex":
-                p["frozen"] = not incoming
+                p["free"] = bool(incoming)
             out[n.name] = p
         return out
 
@@ -219,7 +221,7 @@ class Graph:
 
     def trim_graph(self) -> Graph:
         """The vortex-free system that is trimmed (DESIGN.md section 2): the graph without its
-        Vortex nodes, frozen edges made live (the trim produces what they later replay)."""
+        Vortex nodes, replay edges made live (the trim produces what they later replay)."""
         keep = {n for n, node in self.nodes.items() if node.kind != "Vortex"}
         edges = [Edge(e.src, e.dst, e.type, "live") for e in self.edges
                  if e.src in keep and e.dst in keep]
@@ -228,8 +230,8 @@ class Graph:
         return Graph(f"{self.name}:trim", {n: self.nodes[n] for n in keep}, edges, links,
                      self.description, self.source)
 
-    def frozen_connections(self) -> list[Connection]:
-        return [c for c in self.resolve() if c.mode == "frozen"]
+    def replay_connections(self) -> list[Connection]:
+        return [c for c in self.resolve() if c.mode == "replay"]
 
     def summary_lines(self) -> list[str]:
         lines = [f"graph {self.name}: {self.description}".rstrip(": ")]
@@ -282,7 +284,7 @@ def graph_from_dict(data: dict, source: str = "<memory>", port_names=None) -> Gr
         params = nd.get("parameters", {})
         if not isinstance(params, dict):
             raise GraphError(f"{w}: parameters must be a table, got {params!r}")
-        for reserved in ("convect_by_external", "frozen"):
+        for reserved in ("convect_by_external", "free"):
             if reserved in params:
                 raise GraphError(f"{w}: parameter {reserved!r} is decided by the edges "
                                  f"(add or remove the velocity edge into {nname!r} instead)")
@@ -312,8 +314,8 @@ def graph_from_dict(data: dict, source: str = "<memory>", port_names=None) -> Gr
         if src == dst:
             if etype != "velocity" or ks == "Rotor":
                 raise GraphError(f"{w}: only Wake and Vortex nodes have self-induction")
-            if mode == "frozen":
-                raise GraphError(f"{w}: a self-induction edge cannot be frozen")
+            if mode == "replay":
+                raise GraphError(f"{w}: a self-induction edge cannot be a replay")
         elif etype == "source":
             if (ks, kd) not in SOURCE_MAP:
                 raise GraphError(f"{w}: a {ks} provides no vorticity source to a {kd}; "
@@ -374,13 +376,13 @@ def _check_realisable(g: Graph, where: str) -> None:
     trim = g.trim_graph()
     trim_conns = trim.resolve()
     for c in conns:
-        if c.mode != "frozen":
+        if c.mode != "replay":
             continue
         sk, dk = g.nodes[c.src].kind, g.nodes[c.dst].kind
         recorded = ((sk, c.src_port) in TRIM_RECORDABLE and dk == "Rotor"
                     and Connection(c.src, c.src_port, c.dst, c.dst_port, "live") in trim_conns)
         if not recorded:
-            raise GraphError(f"{where}: frozen link {c} has no trim record: the trim runs the "
+            raise GraphError(f"{where}: replay link {c} has no trim record: the trim runs the "
                              f"rotor with its wake only (no vortex) and records the wake velocity "
                              f"at the blades (Wake.v_probe -> Rotor.v_wake)")
 

@@ -5,7 +5,7 @@ float64 buffers, one holding the output blocks the master needs and one holding 
 blocks; each port block is a view into them. A macro step from t_n is
 
 1. read every node's outputs into its output buffer (all describe t_n);
-2. copy buffers to inputs per connection (``np.copyto`` on views), replay frozen links;
+2. copy buffers to inputs per connection (``np.copyto`` on views), replay the replay links;
 3. write every node's input buffer to the node, and step every node from t_n to t_n + dt.
 
 There is no per-value Python loop: the in-process node copies whole numpy blocks, the FMI node
@@ -17,7 +17,7 @@ order (Rotor, Vortex, Wake); before a node initialises, its inputs receive the c
 the nodes already initialised, so that e.g. a vortex introduced after the trim evaluates its
 first velocities at the rotor's actual probe positions.
 
-A frozen link (graph mode "frozen") is replayed from a table of one revolution, indexed by the
+A replay link (graph mode "replay") is replayed from a table of one revolution, indexed by the
 global step number modulo steps per revolution: with dt = 2 pi / steps_per_rev and psi = t this
 is the same azimuth at which the table was recorded.
 """
@@ -346,8 +346,8 @@ class Tap:
 class Master:
     """Jacobi fixed-step master over NodeRuntimes.
 
-    nodes: name -> NodeRuntime (initialised or not); connections: live and frozen port links;
-    replays: tables for the frozen ones; record_ports: extra outputs to read every step, e.g.
+    nodes: name -> NodeRuntime (initialised or not); connections: live and replay port links;
+    replays: tables for the replay ones; record_ports: extra outputs to read every step, e.g.
     {"A": ["CT", ...]}; controls: {(node, port): value} driven inputs (trim controls).
     """
 
@@ -362,8 +362,8 @@ class Master:
         self.connections = list(connections)
         replays = replays or {}
         for c in self.connections:
-            if c.mode == "frozen" and c not in replays:
-                raise ValueError(f"Master: frozen link {c} has no replay table")
+            if c.mode == "replay" and c not in replays:
+                raise ValueError(f"Master: replay link {c} has no replay table")
         record_ports = record_ports or {}
         controls = controls or {}
         for name in nodes:
@@ -374,7 +374,7 @@ class Master:
             ins += [p for (n, p) in controls if n == name]
             nodes[name].bind(outs, ins)
         for c in self.connections:
-            if c.mode == "frozen" and c.src not in nodes:
+            if c.mode == "replay" and c.src not in nodes:
                 continue  # the replay table stands in for the provider (size checked below)
             n_src = nodes[c.src].port_size(c.src_port, "output")
             n_dst = nodes[c.dst].port_size(c.dst_port, "input")

@@ -10,14 +10,14 @@
    with a warning). It returns a ``Trimmed`` (trim result, time, saved node states) that later
    cases with the same trim system and mu accept instead of trimming again (``trim_key``);
 2. ``Case.introduce``: the vortex node is initialised at the current time with the rotor's probe
-   positions, the controls stay locked, frozen links replay the last trim revolution; nodes that
+   positions, the controls stay locked, replay links replay the last trim revolution; nodes that
    no longer influence the rotor or the vortex (W at level 3) stop;
 3. ``Case.settle``: ``settle_revs`` revolutions;
 4. ``Case.measure``: ``window_revs`` whole revolutions, then the summary (orchestrator/results.py).
 
 ``run_case`` runs one case of a resolved configuration into an output folder and returns its
 ``CaseResult`` (summary row in ``.summary``, trimmed state in ``.trimmed``); ``run_all`` runs
-every case of a run configuration, sharing trims. dt = 2 pi / steps_per_rev, so frozen replays
+every case of a run configuration, sharing trims. dt = 2 pi / steps_per_rev, so replays
 index by step number modulo steps_per_rev.
 """
 
@@ -195,8 +195,8 @@ class Case:
         tm = self.cfg.time
         trim_g = self.graph.trim_graph()
         trim_conns = trim_g.resolve()
-        frozen = self.graph.frozen_connections()
-        taps = [c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live") for c in frozen]
+        replayed = self.graph.replay_connections()
+        taps = [c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live") for c in replayed]
         wake_to_rotor = [c for c in trim_conns if c.dst == self.rotor and c.dst_port == "v_wake"]
         taps += [c for c in wake_to_rotor if c not in taps]
         nodes = {n: self.make_node(n, self.snapshot_params(n, out_dir)) for n in trim_g.nodes}
@@ -309,7 +309,7 @@ class Case:
 
     def introduce(self, live: _Live, trim: TrimResult) -> _Encounter:
         """Phase 2: stop the nodes that no longer matter, start the vortex at the current time,
-        replay the trim record on frozen links, controls locked at the trim."""
+        replay the trim record on replay links, controls locked at the trim."""
         cfg, spr, tm, nodes, out_dir = self.cfg, self.spr, self.cfg.time, live.nodes, live.out_dir
         controls, tables = trim.controls, trim.inflow_tables
         t_intro = live.master.t
@@ -321,12 +321,12 @@ class Case:
         for n in self.graph.nodes:
             if n in needed and n not in nodes:
                 nodes[n] = self.make_node(n, self.snapshot_params(n, out_dir))
-        # a frozen link replays its trim record, so it outlives the node that recorded it
+        # a replay link replays its trim record, so it outlives the node that recorded it
         enc_conns = [c for c in enc_conns
-                     if c.dst in needed and (c.src in needed or c.mode == "frozen")]
+                     if c.dst in needed and (c.src in needed or c.mode == "replay")]
         replays = {}
         for c in enc_conns:
-            if c.mode == "frozen":
+            if c.mode == "replay":
                 replays[c] = tables[c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live")]
         rec_ports = {self.rotor: Recorder.rotor_ports()}
         if self.vortex:

@@ -14,7 +14,7 @@ libcosim's SSP reader (measured, DESIGN.md section 6) that the writer respects:
 Each port-block connection becomes one connection per scalar (``name[i] -> name[i]``).
 Parameters and the locked trim controls (inputs ``theta0``, ``theta1c``, ``theta1s`` of the
 rotor) are written as one parameter set per component (ParameterBindings with inline
-ParameterValues). A frozen link has no FMU that could replay it, so graphs with frozen links
+ParameterValues). A replay link has no FMU that could replay it, so graphs with replay links
 (level 3) are refused.
 """
 
@@ -78,11 +78,11 @@ def export_ssp(graph: Graph, fmus: dict[str, Path], parameters: dict[str, dict],
     """Write ``out`` (a .ssp archive). fmus: node -> FMU path; parameters: node -> FMI
     parameter values (non-structural); initial_inputs: node -> {scalar input name: value}."""
     conns: list[Connection] = graph.resolve()
-    frozen = [str(c) for c in conns if c.mode == "frozen"]
-    if frozen:
-        raise SspError(f"graph {graph.name!r}: frozen link(s) {frozen} cannot be exported: no FMU "
-                       f"replays the trim record in a plain SSP system (export level 0-2 graphs, "
-                       f"or run level 3 with `encounter run`)")
+    replayed = [str(c) for c in conns if c.mode == "replay"]
+    if replayed:
+        raise SspError(f"graph {graph.name!r}: replay link(s) {replayed} cannot be exported: no "
+                       f"FMU replays the trim record in a plain SSP system (export level 0-2 "
+                       f"graphs, or run level 3 with `encounter run`)")
     ports = {n: _fmu_ports(Path(fmus[n])) for n in graph.nodes}
     used: dict[str, dict[str, str]] = {n: {} for n in graph.nodes}  # node -> port -> kind
     scalar_conns: list[tuple[str, str, str, str]] = []
@@ -249,8 +249,8 @@ def cli_export(args) -> int:
         raise UsageError(f"--mu {args.mu}: must lie in [0, 0.5]")
     mu = cfg.mu[0] if args.mu is None else args.mu
     sense = args.sense or cfg.senses[0]
-    if graph.frozen_connections():
-        raise UsageError(f"graph {graph.name!r} has frozen links, which a plain SSP system "
+    if graph.replay_connections():
+        raise UsageError(f"graph {graph.name!r} has replay links, which a plain SSP system "
                          f"cannot replay; export a level 0-2 graph")
     case = Case(cfg, graph, mu, sense)
     ra = case.params[case.rotor]

@@ -77,7 +77,7 @@ class NodePlant:
         self.spr = int(steps_per_rev)
         conns, replays = [], {}
         if inflow is not None:
-            c = Connection("inflow", "v_probe", self.name, "v_wake", "frozen")
+            c = Connection("inflow", "v_probe", self.name, "v_wake", "replay")
             conns.append(c)
             replays[c] = inflow
         ctrl = {(self.name, p): float(v) for p, v in zip(CONTROLS, controls)}

@@ -8,14 +8,14 @@ side y < 0 for the default axis +x).
 
 Modes:
 
-- frozen (levels 1-3, Eq. 17: v_V = -mu): nothing is solved; the reported velocity is exactly
-  Eq. 21 about the undisturbed axis at every probe and every time. The free stream translates the
-  axis rigidly by its component normal to the axis, -mu (x_hat - (x_hat . a) a), which is zero for
-  the paper's vortex aligned with the flight path.
-- free (level 0, Eq. 16): delta evolves on V's own grid by the perturbation form of Eq. 15
-  (components.vortex.perturbation), convected by -mu x_hat + v0 + v(delta) + v_ext, with v_ext
-  the wake velocity received on the exchange lattice, interpolated to V's grid. The reference
-  vortex omega0 translates with v_ext where its axis leaves V's grid (reference_motion =
+- not free (``free = False``, levels 1-3, Eq. 17: v_V = -mu, the frozen vortex): nothing is
+  solved; the reported velocity is exactly Eq. 21 about the undisturbed axis at every probe and
+  every time. The free stream translates the axis rigidly by its component normal to the axis, -mu
+  (x_hat - (x_hat . a) a), which is zero for the paper's vortex aligned with the flight path.
+- free (``free = True``, level 0, Eq. 16): delta evolves on V's own grid by the perturbation form
+  of Eq. 15 (components.vortex.perturbation), convected by -mu x_hat + v0 + v(delta) + v_ext, with
+  v_ext the wake velocity received on the exchange lattice, interpolated to V's grid. The
+  reference vortex omega0 translates with v_ext where its axis leaves V's grid (reference_motion =
   'ends'), which sets how the vortex outside the grid moves and makes a uniform v_ext an exact
   rigid translation (docs/vortex.md, "Reference motion").
 
@@ -59,8 +59,8 @@ class VortexConfig(ExchangeLatticeConfig):
     axis_dx: float = param(1.0, "1", "axis direction (x component; normalised internally)")
     axis_dy: float = param(0.0, "1", "axis direction (y component)")
     axis_dz: float = param(0.0, "1", "axis direction (z component)")
-    frozen: bool = param(True, "1", "True: levels 1-3, v(omega_V) is Eq. 21 for all time; "
-                         "False: level 0, the vortex evolves by Eq. 15")
+    free: bool = param(False, "1", "True: level 0, the vortex evolves by Eq. 15; False: levels "
+                       "1-3, Eq. 17: v(omega_V) is Eq. 21 for all time")
     mu: float = param(0.0, "OmegaR", "advance ratio; the free stream is (-mu, 0, 0)")
     reference_motion: str = param(
         "ends", "1", "free mode: 'ends' translates the undisturbed reference vortex with the "
@@ -227,7 +227,7 @@ class VortexComponent(Component):
         self.n_substeps = 0
         self.step_count = 0
         self.offset = np.zeros(3)
-        if not self.config.frozen:
+        if self.config.free:
             if self.solver is None:
                 self.solver = self._build_solver()
             self.delta = self.grid.zeros()
@@ -242,7 +242,7 @@ class VortexComponent(Component):
         if not (np.isfinite(dt) and dt > 0):
             raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: dt={dt!r} must be positive")
         self.check_inputs_finite(t)
-        if not self.config.frozen:
+        if self.config.free:
             u_ext = self._external_on_grid()
             u_ref = self.reference_velocity(u_ext)
             if u_ext is not None and np.any(u_ref):
@@ -315,7 +315,7 @@ class VortexComponent(Component):
         from the grid solution inside V's grid and by direct Biot-Savart summation outside."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         v = self.undisturbed_velocity(pts, self.t)
-        if self.config.frozen or self.delta is None or not np.any(self.delta):
+        if not self.config.free or self.delta is None or not np.any(self.delta):
             return v
         from components.wake.fields import velocity_at
 
@@ -328,7 +328,7 @@ class VortexComponent(Component):
         windowed centroid of the cell-averaged vorticity component along the station axis,
         omega0 + delta, in the station plane (linearly interpolated between the two cell planes
         around it)."""
-        if self.config.frozen or self.delta is None:
+        if not self.config.free or self.delta is None:
             return self.undisturbed_core(self.t)
         g = self.grid
         d = self.station_axis

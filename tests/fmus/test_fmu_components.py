@@ -111,7 +111,7 @@ def test_wake_fmu_identical_to_library(session_factory, fmu_dir):
 
 
 def test_vortex_fmu_identical_to_library_and_eq21(session_factory, fmu_dir):
-    params = {"frozen": True}
+    params = {"free": False}
     rc, vc = 0.4484, 0.0857  # VortexConfig defaults (DESIGN.md §1)
 
     def inputs_at(t):
@@ -128,7 +128,7 @@ def test_vortex_fmu_identical_to_library_and_eq21(session_factory, fmu_dir):
 def test_live_vortex_fmu_identical_to_library(session_factory, fmu_dir):
     # the perturbation solver on a small grid of V (FMI parameters), convected by a uniform
     # external velocity on the lattice
-    params = {"frozen": False, "grid_x0": -1.0, "grid_y0": -1.4, "grid_z0": -1.4,
+    params = {"free": True, "grid_x0": -1.0, "grid_y0": -1.4, "grid_z0": -1.4,
               "grid_h": 0.2, "grid_nx": 10, "grid_ny": 14, "grid_nz": 14}
 
     def inputs_at(t):

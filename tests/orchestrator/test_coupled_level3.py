@@ -32,7 +32,7 @@ Eq. 8's 1.2696:
 So the omitted physics is worth up to ~9 % of the slope, piece by piece (they happen to cancel
 in part here); no band much tighter than the largest single effect can be justified from the
 analytic model, so 10 %, which still catches a wrong sign, a missing or doubled inflow, or a
-broken frozen replay (which gave -27 %, see below).
+broken replay (which gave -27 %, see below).
 The even-in-strength thrust offset (hover dC_T = -0.055 C_T*: the kinematic -3/4 dbeta1c^2
 C_T* = -0.012 of docs/rotor.md plus the crossflow sampled by the flapped blades, -0.037) shifts
 dC_T at every mu by about the same amount (-0.047 at mu = 0.1 and 0.2), so the slope is taken
@@ -47,7 +47,7 @@ gives dbeta1c < 0 (docs/analytic.md).
 ``test_level3_without_vortex_reproduces_trim`` is the precondition of the others: with a
 zero-strength vortex, level 3 must reproduce the trimmed state (the wake velocity replayed at
 the blades is what they saw over the last trim revolution). This test found that Case.run
-dropped the frozen W -> A link together with the pruned W, so A held the single v_wake row of
+dropped the replay W -> A link together with the pruned W, so A held the single v_wake row of
 the last trim step (measured at mu = 0.1 with no vortex: dC_T = +0.06 C_T*, dbeta1c = +0.44
 deg, thrust slope 27 % low); fixed in orchestrator/run.py.
 """

@@ -35,4 +35,4 @@ def test_run_and_export_ssp(toy_run, tmp_path, monkeypatch, capsys):
     assert (ssp_dir / "level2.ssp").is_file()
     assert cli.main(["export-ssp", "level3", "--out", str(ssp_dir), "--config",
                      str(run_file)]) == 2
-    assert "frozen links" in capsys.readouterr().err
+    assert "replay links" in capsys.readouterr().err

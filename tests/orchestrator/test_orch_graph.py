@@ -25,7 +25,7 @@ SEES = {
     2: {"A": {("W", "live"), ("V", "live")},          # Eq. 18: v_W = -mu + v(omega_W)
         "W": {("W", "live")},
         "V": set()},
-    3: {"A": {("W", "frozen"), ("V", "live")},        # Eq. 19 (DESIGN.md reading)
+    3: {"A": {("W", "replay"), ("V", "live")},        # Eq. 19 (DESIGN.md reading)
         "W": {("W", "live")},
         "V": set()},
 }
@@ -55,7 +55,7 @@ def test_level_graph_realises_paper_equation(level):
     assert set(g.resolve()) == expected_connections(level)
     params = g.node_parameters()
     # V frozen (Eq. 21 for all time) exactly when v_V = -mu (levels 1-3)
-    assert params["V"]["frozen"] is (level > 0)
+    assert params["V"]["free"] is (level == 0)
     # W convected by v(omega_V) only at levels 0 and 1
     assert params["W"]["convect_by_external"] is (level < 2)
 
@@ -80,7 +80,7 @@ def test_user_graph_vortex_free_wake_blind():
     assert g.sees("V") == {("W", "live"), ("V", "live")}   # the vortex moves ...
     assert g.sees("W") == {("W", "live")}                  # ... but the wake does not feel it
     p = g.node_parameters()
-    assert p["V"]["frozen"] is False and p["W"]["convect_by_external"] is False
+    assert p["V"]["free"] is True and p["W"]["convect_by_external"] is False
 
 
 def base_doc():
@@ -103,7 +103,7 @@ def test_base_doc_is_valid():
     (lambda d: (d["nodes"].__setitem__("V2", {"kind": "Vortex"}),
                 d["edges"].append({"from": "V2", "to": "A"})),
      "A.v_vortex has two sources"),
-    (lambda d: d["edges"].__setitem__(3, {"from": "V", "to": "A", "mode": "frozen"}),
+    (lambda d: d["edges"].__setitem__(3, {"from": "V", "to": "A", "mode": "replay"}),
      "no trim record"),
     (lambda d: d["nodes"].__setitem__("F", {"kind": "Fuselage"}), "unknown component kind"),
     (lambda d: d["edges"][2].__setitem__("strength", 2.0), "unknown key(s) ['strength']"),
@@ -111,7 +111,7 @@ def test_base_doc_is_valid():
     (lambda d: d["edges"].append({"from": "W", "to": "V"}), "but not by itself"),
     (lambda d: d["edges"].append({"from": "A", "to": "V"}), "no velocity port block"),
     (lambda d: d["edges"].pop(1), "no self-induction edge"),
-    (lambda d: d["nodes"]["V"].__setitem__("parameters", {"frozen": False}),
+    (lambda d: d["nodes"]["V"].__setitem__("parameters", {"free": True}),
      "decided by the edges"),
     (lambda d: d["edges"][2].__setitem__("mode", "sometimes"), "mode = 'sometimes'"),
     (lambda d: d["edges"].append({"from": "X", "to": "A"}), "'X' is not a node"),

@@ -1,5 +1,5 @@
 """The Jacobi masters: the FMI master (fmpy FMU2Slave over the project's adapter) gives the same
-numbers as the in-process master, frozen links replay by step number, the protocol is
+numbers as the in-process master, replay links replay by step number, the protocol is
 deterministic. Plumbing is exercised on the toy components of tests/support/toys.py (their
 physics is not under test)."""
 
@@ -59,7 +59,7 @@ def test_fmi_master_equals_inprocess(level, toy_fmu_dir):
 
 
 def test_protocol_fmi_equals_inprocess(toy_run):
-    """Trim + encounter through Case.run in both modes (level 3 exercises the frozen replay)."""
+    """Trim + encounter through Case.run in both modes (level 3 exercises the replay)."""
     rows = {}
     for mode in ("inprocess", "fmi"):
         doc = copy.deepcopy(toy_run)
@@ -96,10 +96,10 @@ class Echo(Component):
         self.outputs["t_step"][0] = t
 
 
-def test_frozen_replay_indexes_by_step_modulo_revolution():
+def test_replay_indexes_by_step_modulo_revolution():
     spr = 8
     table = np.arange(spr * 2, dtype=float).reshape(spr, 2)
-    c = Connection("trim", "v_probe", "E", "u", "frozen")
+    c = Connection("trim", "v_probe", "E", "u", "replay")
     node = InProcessNode("E", Echo(EchoConfig()))
     m = Master({"E": node}, [c], 2 * np.pi / spr, spr, replays={c: table},
                record_ports={"E": ["y", "t_step"]})

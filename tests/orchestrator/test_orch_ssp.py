@@ -66,10 +66,10 @@ def test_toy_ssp_runs_in_libcosim_and_matches(level, toy_fmu_dir, tmp_path):
     assert lib[("A", "psi")][3] == pytest.approx(4 * dt, rel=1e-12)
 
 
-def test_frozen_graph_refused(toy_fmu_dir, tmp_path):
+def test_replay_graph_refused(toy_fmu_dir, tmp_path):
     g = load_graph("level3")
     fmus = {n: toy_fmu_dir / "toy" / f"Toy{node.kind}.fmu" for n, node in g.nodes.items()}
-    with pytest.raises(SspError, match="frozen link"):
+    with pytest.raises(SspError, match="replay link"):
         export_ssp(g, fmus, {}, {}, 0.1, tmp_path / "x.ssp")
 
 

@@ -11,7 +11,7 @@ deliberately crude and is NOT used for any physics claim:
 - ToyWake: one uniform-inflow state lambda with momentum-theory first-order dynamics
   (d lambda/dt = (CT / (2 sqrt(mu^2 + lambda^2)) - lambda) / tau), CT estimated from the bound
   circulation it receives; optionally shifted by the mean external lattice velocity.
-- ToyVortex: the Eq. 21 swirl about a straight core along x; if not frozen, the core drifts with
+- ToyVortex: the Eq. 21 swirl about a straight core along x; if free, the core drifts with
   the mean external lattice velocity.
 
 All state updates are deterministic closed-form or fixed-substep integrations, so the in-process
@@ -236,7 +236,8 @@ class ToyVortexConfig:
     rc: float = param(0.4484, "R", "core radius (Eq. 21)")
     vc: float = param(0.0857, "OmegaR", "core velocity (Eq. 21)")
     sense: str = param("positive", "1", "vortex sense", choices=("positive", "negative"))
-    frozen: bool = param(True, "1", "v(omega_V) is Eq. 21 for all time")
+    free: bool = param(False, "1", "True: the core drifts with v_ext; False: Eq. 21 for all "
+                       "time")
 
 
 class ToyVortex(Component):
@@ -297,7 +298,7 @@ class ToyVortex(Component):
 
     def do_step(self, t, dt):
         self.check_inputs_finite(t)
-        if not self.config.frozen:
+        if self.config.free:
             v = self.inputs["v_ext"].reshape(-1, 3)
             self.cy += dt * float(np.mean(v[:, 1]))
             self.cz += dt * float(np.mean(v[:, 2]))

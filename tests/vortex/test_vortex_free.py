@@ -31,7 +31,7 @@ def test_undisturbed_free_vortex_stays_exactly_steady_for_20_revolutions():
     # omega_V itself would diffuse/steepen it (measured, docs/vortex.md: peak +5 % after 5
     # revolutions, +127 % after 20); the perturbation form carries omega0 analytically and its
     # source vanishes when u' = 0, so the undisturbed vortex is an exact discrete steady state.
-    cfg = VortexConfig(frozen=False, mu=0.05)
+    cfg = VortexConfig(free=True, mu=0.05)
     comp = VortexComponent(cfg)
     pts = disc_probes(cfg.n_probes)
     comp.inputs["probe_x"][:] = pts.ravel()
@@ -57,7 +57,7 @@ def test_discrete_scheme_itself_keeps_the_undisturbed_vortex():
     # Same as above with the shortcut for delta = 0, u' = 0 switched off: two revolutions of real
     # sub-steps (transport by -mu x_hat + v0, Poisson solve, source) leave delta = 0 exactly,
     # because every term of the perturbation equation is linear in (delta, u').
-    comp = VortexComponent(VortexConfig(frozen=False, mu=0.05))
+    comp = VortexComponent(VortexConfig(free=True, mu=0.05))
     comp.initialize(0.0)
     comp.solver.steady_shortcut = False
     comp.do_step(0.0, 4.0 * np.pi)
@@ -69,7 +69,7 @@ def _cross_flow_component(u_ext, sense: str = "positive", reference_motion: str 
     # A cube of side 4.8 around the vortex at h = 0.15 (V's default spacing), the exchange
     # lattice covering every cell, mu = 0.05 along the axis; u_ext: the external velocity, a
     # 3-vector (uniform) or a function of the lattice nodes (n, 3) -> (n, 3).
-    cfg = VortexConfig(sense=sense, frozen=False, mu=0.05, grid_x0=-2.4, grid_y0=-2.4, grid_z0=-2.4,
+    cfg = VortexConfig(sense=sense, free=True, mu=0.05, grid_x0=-2.4, grid_y0=-2.4, grid_z0=-2.4,
                        grid_h=0.15, grid_nx=32, grid_ny=32, grid_nz=32, lattice_origin_x=-2.5,
                        lattice_origin_y=-2.5, lattice_origin_z=-2.5, lattice_spacing=0.5,
                        lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=20,
@@ -121,7 +121,7 @@ def test_vortex_across_the_flight_path_is_a_configuration(frozen):
     # the vortex V holds (beyond a lattice V receives nothing, and the tail of omega0 there
     # would stay behind).
     mu, u_z, t_end = 0.05, 0.01, 10.0
-    comp = VortexComponent(VortexConfig(frozen=frozen, mu=mu, axis_dx=0.0, axis_dy=1.0,
+    comp = VortexComponent(VortexConfig(free=not frozen, mu=mu, axis_dx=0.0, axis_dy=1.0,
                                         axis_z0=-0.3, lattice_origin_x=-5.5,
                                         lattice_origin_y=-2.0, lattice_origin_z=-3.0,
                                         lattice_spacing=0.5, lattice_nx=23, lattice_ny=9,

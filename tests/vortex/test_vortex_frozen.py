@@ -39,7 +39,7 @@ def random_points(n: int, seed: int) -> np.ndarray:
 @pytest.mark.parametrize("sense", ["positive", "negative"])
 def test_frozen_velocity_is_eq21_at_any_probe_for_all_time(sense):
     # Levels 1-3 (Eq. 17): v(omega_V) is the undisturbed vortex, exactly Eq. 21, for all time.
-    cfg = VortexConfig(sense=sense, frozen=True, mu=0.2)
+    cfg = VortexConfig(sense=sense, free=False, mu=0.2)
     comp = VortexComponent(cfg)
     s = 1 if sense == "positive" else -1
     comp.initialize(0.0)
@@ -137,7 +137,7 @@ def test_ports_match_architecture():
 
 
 def test_lifecycle_errors_and_state_round_trip(tmp_path):
-    comp = VortexComponent(VortexConfig(frozen=False, n_probes=3))
+    comp = VortexComponent(VortexConfig(free=True, n_probes=3))
     with pytest.raises(ComponentError, match="initialize"):
         comp.do_step(0.0, 0.1)
     comp.initialize(0.0)
