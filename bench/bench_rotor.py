@@ -10,8 +10,7 @@ import math
 import os
 import time
 
-from components.rotor import RotorComponent, RotorConfig
-from components.rotor import kernels as K
+from components.rotor import RotorComponent, RotorConfig, kernels
 
 
 def bench_step(steps_per_rev: int, inflow: str, n: int = 3000) -> tuple[float, float, int]:
@@ -33,10 +32,10 @@ def bench_rhs(n: int = 20000) -> float:
     y = rotor._y.copy()
     args = (rotor._ctrl, rotor._par, rotor._ipar, rotor.r_mid, rotor.ds, rotor._vext,
             rotor._dydt, rotor._gam, rotor._force, rotor._xcol, rotor._tot)
-    K.rhs(0.0, y, *args)
+    kernels.rhs(0.0, y, *args)
     t0 = time.perf_counter()
     for _ in range(n):
-        K.rhs(0.0, y, *args)
+        kernels.rhs(0.0, y, *args)
     return (time.perf_counter() - t0) / n
 
 

@@ -195,7 +195,7 @@ class FmiNode(NodeRuntime):
     """An FMU loaded with fmpy's low-level ``FMU2Slave``; one getReal/setReal per buffer."""
 
     def __init__(self, name: str, fmu_path: str | Path, parameters: dict | None = None,
-                 log: FmiLog | None = None):
+                 log: FmiLog | None = None, kind: str | None = None):
         from fmpy import calloc, free, read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,
@@ -209,7 +209,7 @@ class FmiNode(NodeRuntime):
         md = read_model_description(self.fmu_path)
         self.model_description = md
         self.vars = {v.name: v for v in md.modelVariables}
-        kind = _kind_of(md)
+        kind = kind or declared_kind(md)
         sizes: dict[str, tuple[str, int]] = {}
         for v in md.modelVariables:
             if v.causality not in ("input", "output") or v.type != "Real":
@@ -327,12 +327,17 @@ class FmiNode(NodeRuntime):
             self.slave.freeInstance()
 
 
-def _kind_of(md) -> str:
-    name = (md.modelName or "") + " " + (md.coSimulation.modelIdentifier or "")
-    for k in ("Rotor", "Wake", "Vortex"):
-        if k.lower() in name.lower():
-            return k
-    return md.modelName or "FMU"
+def declared_kind(md) -> str:
+    """The kind an FMU built by fmus/adapter.py declares: its description starts with
+    "<Kind> (<module>.<Class>): ". Another FMU's kind comes from the graph node (``kind=``)."""
+    from orchestrator.graph import KINDS
+
+    head = (md.description or "").split(" (", 1)[0]
+    if head not in KINDS:
+        raise ValueError(f"FMU {md.modelName!r} does not declare its kind (description "
+                         f"{(md.description or '')[:40]!r}...); give it as the graph node's kind, "
+                         f"one of {list(KINDS)}")
+    return head
 
 
 @dataclass

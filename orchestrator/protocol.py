@@ -31,18 +31,19 @@ from pathlib import Path
 
 import numpy as np
 
+from components.common.component import config_fields
+from components.common.trim import TrimResult
 from orchestrator.graph import Graph
 from orchestrator.master import FmiLog, FmiNode, InProcessNode, Master, make_component
-from orchestrator.recording import Recorder, TrimResult
+from orchestrator.recording import Recorder
 from orchestrator.results import summarize, write_case, write_run_header, write_run_summary
 from orchestrator.runfile import (
     RunConfig,
     component_classes,
-    config_fields,
     fmu_for,
     node_params,
 )
-from orchestrator.trim import initial_controls, last_rev_means, trim_rotor_node
+from orchestrator.trim import last_rev_means, trim_rotor_node
 
 CONTROLS = ("theta0", "theta1c", "theta1s")
 
@@ -143,27 +144,35 @@ class Case:
             return InProcessNode(name, make_component(cls, params))
         fmu = fmu_for(self.cfg, node.kind, params)
         nonstruct = {k: v for k, v in params.items()
-                     if not config_fields(cls)[k].metadata.get("structural")}
-        return FmiNode(name, fmu, nonstruct, self.log)
+                     if not config_fields(cls.Config)[k].metadata.get("structural")}
+        return FmiNode(name, fmu, nonstruct, self.log, kind=node.kind)
+
+    def rotor_config(self):
+        """The rotor node's configuration (its Config with the case's values and defaults)."""
+        return self.classes["Rotor"].Config(**self.params[self.rotor])
+
+    def initial_controls(self) -> tuple[float, float, float]:
+        """The first guess of the trim: the classical collective for C_T*, zero cyclic
+        (components.rotor.trim.initial_controls)."""
+        from components.rotor.trim import initial_controls
+
+        return tuple(float(c) for c in initial_controls(self.rotor_config(), self.cfg.targets.CT,
+                                                        cyclic=False))
 
     def make_rotor_inprocess(self):
         cls = self.classes["Rotor"]
         return make_component(cls, self.params[self.rotor])
 
     def n_blades(self) -> int:
-        cls = self.classes["Rotor"]
-        return int(self.params[self.rotor].get("n_blades",
-                                               config_fields(cls)["n_blades"].default))
+        return int(self.rotor_config().n_blades)
 
     def n_core(self) -> int:
         if self.vortex is None:
             return 0
-        cls = self.classes["Vortex"]
-        return int(self.params[self.vortex].get(
-            "n_core_stations", config_fields(cls)["n_core_stations"].default))
+        return int(self.classes["Vortex"].Config(**self.params[self.vortex]).n_core_stations)
 
     def snapshot_params(self, name: str, out_dir: Path | None) -> dict:
-        fields_ = config_fields(self.classes[self.graph.nodes[name].kind])
+        fields_ = config_fields(self.classes[self.graph.nodes[name].kind].Config)
         if out_dir is None or not self.cfg.output.snapshots or "snapshot_dir" not in fields_:
             return {}
         d = out_dir / f"snapshots_{name}"
@@ -200,13 +209,10 @@ class Case:
         wake_to_rotor = [c for c in trim_conns if c.dst == self.rotor and c.dst_port == "v_wake"]
         taps += [c for c in wake_to_rotor if c not in taps]
         nodes = {n: self.make_node(n, self.snapshot_params(n, out_dir)) for n in trim_g.nodes}
-        ra = self.params[self.rotor]
         if trimmed is not None:
             controls = trimmed.trim.controls
         else:
-            controls = controls0 or initial_controls(self.cfg.targets.CT, self.mu,
-                                                     ra.get("solidity", 0.05),
-                                                     ra.get("lift_slope", 5.73))
+            controls = controls0 or self.initial_controls()
         ctrl = {(self.rotor, p): v for p, v in zip(CONTROLS, controls)}
         total_revs = tm.settle_revs + tm.window_revs
         if trimmed is None:
@@ -298,12 +304,11 @@ class Case:
         (lambda = C_T / (2 s), s = sqrt(mu^2 + lambda^2), d lambda / d C_T = s / (2 (s^2 +
         lambda^2))); the ratio of the frozen-inflow to the coupled collective sensitivity of an
         untwisted rotor, C_T = (sigma a / 2) (theta0 / 3 - lambda / 2)."""
-        ra = self.params[self.rotor]
-        sigma_a = ra.get("solidity", 0.05) * ra.get("lift_slope", 5.73)
-        ct = max(float(ct), 1e-6)
-        lam = np.sqrt(ct / 2)
-        for _ in range(100):
-            lam = ct / (2 * np.sqrt(self.mu ** 2 + lam ** 2))
+        from components.rotor.kernels import momentum_inflow
+
+        rc = self.rotor_config()
+        sigma_a = rc.solidity * rc.lift_slope
+        lam = momentum_inflow(max(float(ct), 1e-6), self.mu)
         s2 = self.mu ** 2 + lam ** 2
         return float(1.0 + 0.25 * sigma_a * np.sqrt(s2) / (2 * (s2 + lam ** 2)))
 

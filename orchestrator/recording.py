@@ -1,11 +1,10 @@
 """Time histories of a case: the rotor's (and the vortex core's) outputs sampled at every
-communication point, and the coupled trim result. Angles are radians in memory and degrees in
+communication point. Angles are radians in memory and degrees in
 every file (column names end in ``_deg``). Summaries, writers and plots: orchestrator/results.py.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -106,15 +105,3 @@ def write_table(path: Path, names: list[str], data: np.ndarray) -> None:
     with open(path, "w", newline="") as f:
         f.write(",".join(names) + "\n")
         np.savetxt(f, data, delimiter=",", fmt="%.12e")
-
-@dataclass
-class TrimResult:
-    controls: tuple[float, float, float]      # theta0, theta1c, theta1s (rad)
-    CT: float
-    beta0: float
-    beta1c: float
-    beta1s: float
-    converged: bool
-    iterations: int
-    history: list[dict] = field(default_factory=list)
-    inflow_tables: dict = field(default_factory=dict)  # Connection -> (spr, size) table

@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.recording import Recorder, TrimResult
+from components.common.trim import TrimResult
+from orchestrator.recording import Recorder
 
 SUMMARY_COLUMNS = [
     "graph", "level", "sense", "mu", "CT_trim", "theta0_deg", "theta1c_deg", "theta1s_deg",

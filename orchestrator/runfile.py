@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from components.common.component import config_fields
 from orchestrator.errors import UsageError
 from orchestrator.graph import LEVEL_GRAPHS, Graph, GraphError, load_graph
 from orchestrator.master import make_component
@@ -69,10 +70,6 @@ def component_classes(which: str) -> dict[str, type]:
         raise RunConfigError(f"components = 'real': the physics libraries are not available "
                              f"({exc})") from exc
     return {"Rotor": RotorComponent, "Wake": WakeComponent, "Vortex": VortexComponent}
-
-
-def config_fields(cls) -> dict[str, dataclasses.Field]:
-    return {f.name: f for f in dataclasses.fields(cls.Config)}
 
 
 def _type_ok(value, default) -> bool:
@@ -241,13 +238,13 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     classes = component_classes(comp)
     build = data.get("build", {})
     _check_keys(f"{where} [build]", build, set().union(*[
-        {n for n, f in config_fields(c).items() if f.metadata.get("structural")}
+        {n for n, f in config_fields(c.Config).items() if f.metadata.get("structural")}
         for c in classes.values()]))
     tables = {}
     for kind, cls in classes.items():
         tname = KIND_TABLE[kind]
         t = data.get(tname, {})
-        fields_ = config_fields(cls)
+        fields_ = config_fields(cls.Config)
         allowed = {n for n, f in fields_.items()
                    if not f.metadata.get("structural") and n not in DERIVED_FIELDS}
         _check_keys(f"{where} [{tname}]", t, allowed)
@@ -258,7 +255,7 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
         tables[tname] = dict(t)
     for k, v in build.items():
         for cls in classes.values():
-            f = config_fields(cls).get(k)
+            f = config_fields(cls.Config).get(k)
             if f is not None and not _type_ok(v, f.default):
                 raise RunConfigError(f"{where} [build] {k} = {v!r}: expected "
                                      f"{type(f.default).__name__}")
@@ -279,15 +276,17 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     for g in graphs:
         rotor = g.rotor.name
         fed = any(c.dst == rotor and c.dst_port == "v_wake" for c in g.trim_graph().resolve())
-        model = node_params(cfg, g, rotor, mus[0], senses[0]).get("inflow_model", "external")
+        rcfg = classes["Rotor"].Config(**node_params(cfg, g, rotor, mus[0], senses[0]))
+        # a rotor without internal inflow models (no such field) takes its inflow from v_wake
+        model = getattr(rcfg, "inflow_model", "external")
         if fed and model != "external":
             # docs/architecture.md: W holds all trailed and shed vorticity; a rotor inflow model
             # on top would count it twice
             raise RunConfigError(f"{where} [rotor] inflow_model = {model!r}: graph {g.name} "
                                  f"feeds the rotor the wake velocity, so the rotor must use "
                                  f"inflow_model = 'external'")
-    n_blades = node_params(cfg, graphs[0], graphs[0].rotor.name, mus[0], senses[0]).get(
-        "n_blades", 3)
+    n_blades = classes["Rotor"].Config(**node_params(cfg, graphs[0], graphs[0].rotor.name,
+                                                     mus[0], senses[0])).n_blades
     if ts.steps_per_rev % n_blades:
         raise RunConfigError(f"{where} [time] steps_per_rev = {ts.steps_per_rev}: must be a "
                              f"multiple of n_blades = {n_blades} (blade-passage filter)")
@@ -313,7 +312,7 @@ def node_params(cfg: RunConfig, g: Graph, name: str, mu: float, sense: str) -> d
     parameters < per-case and edge-derived values. Only fields the component declares."""
     classes = component_classes(cfg.components)
     node = g.nodes[name]
-    fields_ = config_fields(classes[node.kind])
+    fields_ = config_fields(classes[node.kind].Config)
     build = dict(cfg.build)
     if cfg.components == "real":
         from fmus.config import merged_build
@@ -326,7 +325,7 @@ def node_params(cfg: RunConfig, g: Graph, name: str, mu: float, sense: str) -> d
     nb = p.get("n_blades", fields_["n_blades"].default if "n_blades" in fields_ else None)
     ns = p.get("n_stations", fields_["n_stations"].default if "n_stations" in fields_ else None)
     if nb is None or ns is None:  # a component that counts probes without blades (V)
-        rotor = config_fields(classes["Rotor"])
+        rotor = config_fields(classes["Rotor"].Config)
         nb = build.get("n_blades", rotor["n_blades"].default)
         ns = build.get("n_stations", rotor["n_stations"].default)
     derived["n_probes"] = int(nb) * int(ns)
@@ -342,7 +341,7 @@ def node_params(cfg: RunConfig, g: Graph, name: str, mu: float, sense: str) -> d
 
 
 def _structural(cls, params: dict) -> dict:
-    return {n: params.get(n, f.default) for n, f in config_fields(cls).items()
+    return {n: params.get(n, f.default) for n, f in config_fields(cls.Config).items()
             if f.metadata.get("structural")}
 
 

@@ -196,12 +196,13 @@ def case_ssp_inputs(case, controls) -> tuple[dict, dict, dict]:
     the locked controls as the rotor's initial inputs."""
     import dataclasses
 
-    from orchestrator.runfile import config_fields, fmu_for
+    from components.common.component import config_fields
+    from orchestrator.runfile import fmu_for
 
     fmus, params = {}, {}
     for n, node in case.graph.nodes.items():
         cls = case.classes[node.kind]
-        fields_ = config_fields(cls)
+        fields_ = config_fields(cls.Config)
         p = case.params[n]
         fmus[n] = fmu_for(case.cfg, node.kind, p)
         params[n] = {k: v for k, v in p.items()
@@ -238,7 +239,6 @@ def cli_export(args) -> int:
     from orchestrator.graph import GraphError, load_graph
     from orchestrator.protocol import Case
     from orchestrator.runfile import RunConfigError, load_run_config
-    from orchestrator.trim import initial_controls
 
     try:
         cfg = load_run_config(args.config)
@@ -253,10 +253,7 @@ def cli_export(args) -> int:
         raise UsageError(f"graph {graph.name!r} has replay links, which a plain SSP system "
                          f"cannot replay; export a level 0-2 graph")
     case = Case(cfg, graph, mu, sense)
-    ra = case.params[case.rotor]
-    controls = (np.radians(args.controls) if args.controls else
-                initial_controls(cfg.targets.CT, mu, ra.get("solidity", 0.05),
-                                 ra.get("lift_slope", 5.73)))
+    controls = np.radians(args.controls) if args.controls else case.initial_controls()
     fmus, params, inputs = case_ssp_inputs(case, controls)
     out = Path(args.out) / f"{graph.name}.ssp"
     export_ssp(graph, fmus, params, inputs, case.dt, out, stop_time=args.revs * 2 * np.pi)

@@ -45,16 +45,6 @@ class TrimTargets:
                     and abs(e[2]) < self.tol_beta)
 
 
-def initial_controls(CT: float, mu: float, solidity: float, lift_slope: float = 5.73):
-    """Blade-element/momentum estimate for untwisted blades: theta0 from
-    C_T = (sigma a / 2) (theta0 / 3 (1 + 3/2 mu^2) - lambda / 2), lambda from Glauert."""
-    lam = np.sqrt(CT / 2.0)
-    for _ in range(50):
-        lam = CT / (2.0 * np.sqrt(mu ** 2 + lam ** 2))
-    theta0 = (6.0 * CT / (solidity * lift_slope) + 1.5 * lam) / (1.0 + 1.5 * mu ** 2)
-    return (float(theta0), 0.0, 0.0)
-
-
 def last_rev_means(rec: Recorder, spr: int) -> dict:
     s = slice(rec.n - spr, rec.n)
     return {k: float(np.mean(rec.channel(k)[s])) for k in ("CT", "beta0", "beta1c", "beta1s")}

@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from components.rotor.config import EQ20_A, EQ20_B, EQ20_C
+from components.rotor.kernels import momentum_inflow
 from components.vortex.profiles import VortexProfile, _axis, _check_sense, vortex_velocity
 
 #: paper values (DESIGN.md section 2)
@@ -41,10 +43,6 @@ PAPER_LOCK = 4.8
 PAPER_CT_STAR = 0.00449
 PAPER_N_BLADES = 3
 
-#: Eq. 20 constants
-EQ20_A = 0.9325
-EQ20_B = 1108.8
-EQ20_C = 4.9222
 
 
 def eq20_lift_coefficient(alpha) -> np.ndarray:
@@ -427,12 +425,12 @@ class BladeElementRotor:
         """Controls for C_T = CT_star and beta1c = beta1s = 0 without the vortex.
 
         lam defaults to uniform momentum inflow with the shaft vertical,
-        lambda = CT / (2 sqrt(mu^2 + lambda^2)), solved in closed form:
-        lambda^2 = (sqrt(mu^4 + CT^2) - mu^2) / 2. Eqs. 1-5 are linear in the controls, so three
+        lambda = CT / (2 sqrt(mu^2 + lambda^2)) (components.rotor.kernels.momentum_inflow).
+        Eqs. 1-5 are linear in the controls, so three
         unit solves plus one zero solve give the exact 3 x 3 trim system."""
         CT_star = float(CT_star)
         if lam is None:
-            lam = math.sqrt(0.5 * (math.sqrt(self.mu**4 + CT_star**2) - self.mu**2))
+            lam = float(momentum_inflow(CT_star, self.mu))
         out0 = self.solve(0.0, 0.0, 0.0, lam)
         y0 = np.array([out0["CT"], out0["beta1c"], out0["beta1s"]])
         cols = []

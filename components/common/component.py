@@ -132,5 +132,6 @@ class Component:
                                      f" = {arr[bad]!r} is not finite")
 
 
-def config_fields(config_cls) -> list[dataclasses.Field]:
-    return list(dataclasses.fields(config_cls))
+def config_fields(config_cls) -> dict[str, dataclasses.Field]:
+    """The fields of a component's Config dataclass by name."""
+    return {f.name: f for f in dataclasses.fields(config_cls)}

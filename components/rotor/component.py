@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from components.common import Component, ComponentError, Port
-from components.rotor import kernels as K
+from components.rotor import kernels
 from components.rotor.config import (
     INFLOW_MODELS,
     LIFT_MODELS,
@@ -111,23 +111,23 @@ class RotorComponent(Component):
         n, ns = c.n_blades, c.n_stations
         self.r_nodes, self.r_mid = station_nodes(c)
         self.ds = np.diff(self.r_nodes)
-        par = np.zeros(K.N_PAR)
-        par[K.PAR_E] = c.hinge_offset
-        par[K.PAR_CHORD] = self.blade.chord
-        par[K.PAR_I] = self.blade.inertia
-        par[K.PAR_S] = self.blade.first_moment
-        par[K.PAR_M] = self.blade.mass
-        par[K.PAR_MU] = c.mu
-        par[K.PAR_TWIST] = c.twist
-        par[K.PAR_A] = c.lift_slope
-        par[K.PAR_CD0] = c.cd0
-        par[K.PAR_CD2] = c.cd2
-        par[K.PAR_CDSEP] = c.cd_separated
-        par[K.PAR_CLAG] = c.lag_damping * self.blade.inertia
-        par[K.PAR_KLAG] = c.lag_stiffness * self.blade.inertia
-        par[K.PAR_TAU] = c.uniform_inflow_lag
-        par[K.PAR_AERO] = 1.0 if c.aerodynamics else 0.0
-        par[K.PAR_LAG] = 1.0 if c.lag_dof else 0.0
+        par = np.zeros(kernels.N_PAR)
+        par[kernels.PAR_E] = c.hinge_offset
+        par[kernels.PAR_CHORD] = self.blade.chord
+        par[kernels.PAR_I] = self.blade.inertia
+        par[kernels.PAR_S] = self.blade.first_moment
+        par[kernels.PAR_M] = self.blade.mass
+        par[kernels.PAR_MU] = c.mu
+        par[kernels.PAR_TWIST] = c.twist
+        par[kernels.PAR_A] = c.lift_slope
+        par[kernels.PAR_CD0] = c.cd0
+        par[kernels.PAR_CD2] = c.cd2
+        par[kernels.PAR_CDSEP] = c.cd_separated
+        par[kernels.PAR_CLAG] = c.lag_damping * self.blade.inertia
+        par[kernels.PAR_KLAG] = c.lag_stiffness * self.blade.inertia
+        par[kernels.PAR_TAU] = c.uniform_inflow_lag
+        par[kernels.PAR_AERO] = 1.0 if c.aerodynamics else 0.0
+        par[kernels.PAR_LAG] = 1.0 if c.lag_dof else 0.0
         self._par = par
         self._ipar = np.array([n, ns, _LIFT_CODE[c.lift_model], _INFLOW_CODE[c.inflow_model]],
                               dtype=np.int64)
@@ -165,7 +165,7 @@ class RotorComponent(Component):
 
     def _integrate(self, y: np.ndarray, t: float, dt: float, max_h: float | None = None) -> None:
         nsub = self._nsub(dt) if max_h is None else max(1, int(math.ceil(dt / max_h - 1e-9)))
-        K.advance(t, y, dt / nsub, nsub, self._ctrl, self._par, self._ipar, self.r_mid,
+        kernels.advance(t, y, dt / nsub, nsub, self._ctrl, self._par, self._ipar, self.r_mid,
                   self.ds, self._vext, self._gam, self._force, self._xcol, self._tot)
 
     def _predict(self, h: float) -> None:
@@ -205,13 +205,13 @@ class RotorComponent(Component):
                 y[n:2 * n] += np.mean(acc_z * np.cos(y[:n]) ** 2) * inertia / k_lag
             if internal:
                 # under-relaxed: the aerodynamic feedback of the inflow on C_T is weak
-                y[4 * n] = 0.5 * (y[4 * n] + K.momentum_inflow(max(ct, 1e-6), mu))
+                y[4 * n] = 0.5 * (y[4 * n] + kernels.momentum_inflow(max(ct, 1e-6), mu))
             if np.max(np.abs(y - old)) < 1e-12:
                 break
         y[2 * n:4 * n] = 0.0
 
     def _ct_now(self) -> float:
-        K.rhs(self._t, self._y, self._ctrl, self._par, self._ipar, self.r_mid, self.ds,
+        kernels.rhs(self._t, self._y, self._ctrl, self._par, self._ipar, self.r_mid, self.ds,
               self._vext, self._dydt, self._gam, self._force, self._xcol, self._tot)
         return self._tot[0] / math.pi
 
@@ -220,14 +220,14 @@ class RotorComponent(Component):
         n = c.n_blades
         t = self._t
         y = self._y
-        K.rhs(t, y, self._ctrl, self._par, self._ipar, self.r_mid, self.ds, self._vext,
+        kernels.rhs(t, y, self._ctrl, self._par, self._ipar, self.r_mid, self.ds, self._vext,
               self._dydt, self._gam, self._force, self._xcol, self._tot)
         if not np.all(np.isfinite(self._dydt)):
             bad = int(np.flatnonzero(~np.isfinite(self._dydt))[0])
             raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: state derivative "
                                  f"[{bad}] = {self._dydt[bad]!r} is not finite (blade state "
                                  f"{y[:4 * n].tolist()})")
-        K.inertial_loads(t, y, self._dydt, self._par, self._ipar, self._inert)
+        kernels.inertial_loads(t, y, self._dydt, self._par, self._ipar, self._inert)
         out = self.outputs
         tot = self._tot
         out["CT"][0] = tot[0] / math.pi
@@ -245,14 +245,14 @@ class RotorComponent(Component):
         out["beta1c"][0] = 2.0 / n * np.dot(beta, np.cos(psik))
         out["beta1s"][0] = 2.0 / n * np.dot(beta, np.sin(psik))
         out["psi"][0] = t % (2.0 * math.pi)
-        K.blade_points(t, y, self._par, self._ipar, self.r_nodes, self._nodes)
+        kernels.blade_points(t, y, self._par, self._ipar, self.r_nodes, self._nodes)
         out["ll_x0"][:] = self._nodes.ravel()
         # prediction of the positions at t + dt_next with inputs held: second-order Taylor
         # step of the hinge angles with the accelerations just evaluated (which include the
         # held inputs); error ~ (d3 beta/dt3) dt^3 / 6, 1e-5 rad for a 0.1 rad flap at 72
         # steps per revolution
         self._predict(dt_next)
-        K.blade_points(t + dt_next, self._ypred, self._par, self._ipar, self.r_nodes,
+        kernels.blade_points(t + dt_next, self._ypred, self._par, self._ipar, self.r_nodes,
                        self._nodes)
         out["ll_x1"][:] = self._nodes.ravel()
         t_probe = t + dt_next
@@ -260,7 +260,7 @@ class RotorComponent(Component):
             # the velocity sampled here is held over [t + dt, t + 2 dt]: sample its middle
             t_probe += 0.5 * dt_next
             self._predict(1.5 * dt_next)
-        K.blade_points(t_probe, self._ypred, self._par, self._ipar, self.r_mid, self._xcol)
+        kernels.blade_points(t_probe, self._ypred, self._par, self._ipar, self.r_mid, self._xcol)
         out["probe_x"][:] = self._xcol.ravel()
 
     # -- lifecycle ---------------------------------------------------------------------------

@@ -23,8 +23,13 @@ from dataclasses import dataclass
 
 from components.common import param
 
-#: small-angle lift-curve slope of Eq. 20: d C_L / d alpha at 0 = 2 (1 + 2 * 0.9325) per radian
-EQ20_LIFT_SLOPE = 2.0 * (1.0 + 2.0 * 0.9325)
+#: Eq. 20 (NACA 0012 correlation): C_L = [1 + A (1 + cos a) exp(-B |tan(a/2)|^C)] sin 2a; the
+#: one statement of its constants (components.rotor.kernels, components.analytic)
+EQ20_A = 0.9325
+EQ20_B = 1108.8
+EQ20_C = 4.9222
+#: small-angle lift-curve slope of Eq. 20: d C_L / d alpha at 0 = 2 (1 + 2 A) per radian
+EQ20_LIFT_SLOPE = 2.0 * (1.0 + 2.0 * EQ20_A)
 
 LIFT_MODELS = ("eq20", "linear", "linear_small_angle")
 INFLOW_MODELS = ("external", "none", "uniform", "dynamic")

@@ -39,6 +39,8 @@ import math
 import numpy as np
 from numba import njit
 
+from components.rotor.config import EQ20_A, EQ20_B, EQ20_C
+
 PAR_E, PAR_CHORD, PAR_I, PAR_S, PAR_M, PAR_MU, PAR_TWIST, PAR_A = 0, 1, 2, 3, 4, 5, 6, 7
 PAR_CD0, PAR_CD2, PAR_CDSEP, PAR_CLAG, PAR_KLAG, PAR_TAU, PAR_AERO, PAR_LAG = (
     8, 9, 10, 11, 12, 13, 14, 15)
@@ -60,17 +62,17 @@ V_FLOOR = 1.0e-4
 
 @njit(cache=True)
 def attached_fraction(alpha):
-    """Eq. 20's attached-flow factor exp(-1108.8 |tan(alpha/2)|^4.9222) (1 attached, 0 stalled)."""
+    """Eq. 20's attached-flow factor exp(-B |tan(alpha/2)|^C) (1 attached, 0 stalled)."""
     t = abs(math.tan(0.5 * alpha))
     if t > 10.0:
         return 0.0
-    return math.exp(-1108.8 * t ** 4.9222)
+    return math.exp(-EQ20_B * t ** EQ20_C)
 
 
 @njit(cache=True)
 def cl_eq20(alpha):
-    """Eq. 20: C_L = [1 + 0.9325 (1 + cos a) exp(-1108.8 |tan(a/2)|^4.9222)] sin 2a."""
-    return (1.0 + 0.9325 * (1.0 + math.cos(alpha)) * attached_fraction(alpha)) \
+    """Eq. 20: C_L = [1 + A (1 + cos a) exp(-B |tan(a/2)|^C)] sin 2a (constants: config)."""
+    return (1.0 + EQ20_A * (1.0 + math.cos(alpha)) * attached_fraction(alpha)) \
         * math.sin(2.0 * alpha)
 
 

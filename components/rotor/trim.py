@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from components.common import ComponentError
+from components.common.trim import TrimResult
 from components.rotor.component import RotorComponent
 from components.rotor.config import RotorConfig, blade_properties
 from components.rotor.kernels import momentum_inflow
@@ -187,39 +187,20 @@ def revolution_average(comp: RotorComponent, steps_per_rev: int = 72, *,
                           max_revs=max_revs)
 
 
-@dataclass
-class TrimResult:
-    """Trimmed controls (rad) and the settled revolution averages they give."""
-
-    theta0: float
-    theta1c: float
-    theta1s: float
-    CT: float
-    CQ: float
-    beta0: float
-    beta1c: float
-    beta1s: float
-    iterations: int
-    converged: bool
-    inflow: np.ndarray = field(repr=False)
-    history: list = field(default_factory=list, repr=False)
-    component: RotorComponent | None = field(default=None, repr=False)
-
-    @property
-    def controls(self) -> tuple[float, float, float]:
-        return (self.theta0, self.theta1c, self.theta1s)
-
-
-def initial_controls(config: RotorConfig, target_ct: float) -> np.ndarray:
+def initial_controls(config, target_ct: float, cyclic: bool = True) -> np.ndarray:
     """Classical estimate (e = 0, no root cut-out, uniform momentum inflow, derivation in
     docs/rotor.md): C_T = sigma a / 2 [theta0 (1 + 3/2 mu^2) / 3 - lambda / 2],
     beta1c = 0 -> theta1s = -(8/3 mu theta0 - 2 mu lambda) / (1 + 3/2 mu^2),
-    beta1s = 0 -> theta1c = (4/3) mu beta0 / (1 + mu^2 / 2)."""
+    beta1s = 0 -> theta1c = (4/3) mu beta0 / (1 + mu^2 / 2). config: a RotorConfig, or with
+    cyclic=False (the collective alone, zero cyclic) any rotor configuration with mu, solidity
+    and lift_slope (the orchestrator's first guess for any rotor)."""
     mu = config.mu
     a = config.lift_slope
     sigma = config.solidity
     lam = momentum_inflow(target_ct, mu)
     th0 = 3.0 * (2.0 * target_ct / (sigma * a) + 0.5 * lam) / (1.0 + 1.5 * mu * mu)
+    if not cyclic:
+        return np.array([th0, 0.0, 0.0])
     th1s = -(8.0 / 3.0 * mu * th0 - 2.0 * mu * lam) / (1.0 + 1.5 * mu * mu)
     gamma = config.lock_number / blade_properties(config).flap_frequency ** 2
     beta0 = gamma * (th0 / 8.0 * (1.0 + mu * mu) + mu * th1s / 6.0 - lam / 6.0)
@@ -274,8 +255,8 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
                                          max_iter=max_iter, fd_step=fd_step,
                                          max_control_step=max_control_step,
                                          max_settle_revs=max_settle_revs)
-    return TrimResult(theta0=float(x[0]), theta1c=float(x[1]), theta1s=float(x[2]),
-                      CT=avg["CT"], CQ=avg["CQ"], beta0=avg["beta0"], beta1c=avg["beta1c"],
+    return TrimResult(controls=(float(x[0]), float(x[1]), float(x[2])), CT=avg["CT"],
+                      CQ=avg["CQ"], beta0=avg["beta0"], beta1c=avg["beta1c"],
                       beta1s=avg["beta1s"], iterations=it, converged=ok,
                       inflow=comp.inflow_state, history=history, component=comp)
 

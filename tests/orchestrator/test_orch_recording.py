@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.recording import Recorder, TrimResult
+from components.common.trim import TrimResult
+from orchestrator.recording import Recorder
 from orchestrator.results import summarize, trailing_moving_average
 
 
