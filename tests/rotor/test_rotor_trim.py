@@ -154,7 +154,7 @@ def test_inertial_hub_loads_match_momentum_rates():
     minus the rate of change of the blades' linear and angular momentum (Newton-Euler), here
     computed independently by central differences of blade positions in time
     (H = sum M X_h x V_h + S (X_h x b' + b x V_h) + I b x b' for a uniform line blade)."""
-    from components.rotor import kernels as K
+    from components.rotor import kernels
 
     cfg = RotorConfig(aerodynamics=False, lag_damping=0.3, max_substep=0.01)
     rotor = RotorComponent(cfg)
@@ -167,7 +167,7 @@ def test_inertial_hub_loads_match_momentum_rates():
 
     def momenta(state_t, y):
         pts = np.empty((3, 2, 3))
-        K.blade_points(state_t, y, rotor._par, rotor._ipar, np.array([e, 1.0]), pts)
+        kernels.blade_points(state_t, y, rotor._par, rotor._ipar, np.array([e, 1.0]), pts)
         return pts[:, 0], (pts[:, 1] - pts[:, 0]) / bp.length   # hinge, unit axis b
 
     h = 1e-4
