@@ -1,4 +1,5 @@
-"""The lifecycle and port declarations shared by every component (A, W, V)."""
+"""What every component shares: the lifecycle and port declarations (component.py) and the trim
+result (trim.py)."""
 
 from components.common.component import Component, ComponentError, Port, param
 
