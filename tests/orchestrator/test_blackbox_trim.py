@@ -93,3 +93,21 @@ def test_master_trim_agrees_with_the_library_fast_path(setup):
     diff = np.abs(np.array(lib.controls) - x_inp)
     print(f"controls master {x_inp.tolist()} library {list(lib.controls)} |diff| {diff.tolist()}")
     assert np.all(diff < 1e-12), diff
+
+
+def test_trim_of_a_rotor_that_cannot_save_its_state(setup):
+    """An FMU without canGetAndSetFMUstate: the Jacobian's perturbed runs continue from each
+    other instead of from the restored state; the settling makes that harmless, so the trim
+    still meets its tolerances (half the targets)."""
+    from components.rotor.trim import trim_plant
+
+    cfg, table, x0, _, _ = setup
+    plant = NodePlant(InProcessNode("A", RotorComponent(cfg)), SPR, table, x0)
+    plant.can_save = False
+    try:
+        x, avg, _, ok, _ = trim_plant(plant, TARGETS.CT, x0, tol_ct=0.5 * TARGETS.tol_ct,
+                                      tol_beta=0.5 * TARGETS.tol_beta)
+    finally:
+        plant.terminate()
+    assert ok
+    assert TARGETS.met(avg), avg
