@@ -23,12 +23,13 @@ def register(subparsers) -> None:
 
 
 def cli_demo(args) -> int:
+    from orchestrator.console import check_out_dir, say
     from orchestrator.errors import UsageError
     from orchestrator.protocol import run_all
     from orchestrator.results import format_summary_table
     from orchestrator.runfile import RunConfigError, load_run_config
 
-    out = Path(args.out)
+    out = check_out_dir(args.out)
     try:
         cfg = load_run_config(args.scenario)
     except RunConfigError as exc:
@@ -38,15 +39,15 @@ def cli_demo(args) -> int:
     if args.mode:
         cfg.mode = args.mode
     t0 = time.perf_counter()
-    print(f"encounter demo: {cfg.description}")
-    print(f"  {len(cfg.graphs)} graphs x {len(cfg.mu)} advance ratios, mode {cfg.mode}, "
-          f"{cfg.time.steps_per_rev} steps/rev, settle {cfg.time.settle_revs} rev, window "
-          f"{cfg.time.window_revs} rev")
-    rows = run_all(cfg, out)
-    print()
-    print(format_summary_table(rows))
-    print(f"\nwall time {time.perf_counter() - t0:.0f} s; results in {out}/ (summary.csv, "
-          f"summary.png, one folder per case with history.csv, history.png, case.json)")
+    say(f"encounter demo: {cfg.description}")
+    say(f"  {len(cfg.graphs)} graphs x {len(cfg.mu)} advance ratios, mode {cfg.mode}, "
+        f"{cfg.time.steps_per_rev} steps/rev, settle {cfg.time.settle_revs} rev, window "
+        f"{cfg.time.window_revs} rev")
+    rows = run_all(cfg, out, echo=say)
+    say()
+    say(format_summary_table(rows))
+    say(f"\nwall time {time.perf_counter() - t0:.0f} s; results in {out}/ (summary.csv, "
+        f"summary.png, one folder per case with history.csv, history.png, case.json)", level=0)
     return 0
 
 

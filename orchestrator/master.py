@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from components.common import ComponentError
+from orchestrator.console import verbosity
 from orchestrator.graph import Connection
 
 #: initialisation order by kind (providers of probe positions first)
@@ -165,7 +166,7 @@ class FmiLog:
         cat = category.decode(errors="replace") if category else ""
         msg = message.decode(errors="replace") if message else ""
         self.messages.append((inst, int(status), cat, msg))
-        if self.echo and status >= 1:
+        if self.echo and (status >= 1 and verbosity() >= 1 or verbosity() >= 2):
             print(f"[FMU {inst}] {cat}: {msg}")
 
     def last(self, instance: str | None = None, n: int = 5) -> str:

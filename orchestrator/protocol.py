@@ -33,6 +33,7 @@ import numpy as np
 
 from components.common.component import config_fields
 from components.common.trim import TrimResult
+from orchestrator.console import verbosity
 from orchestrator.graph import Graph
 from orchestrator.master import FmiLog, FmiNode, InProcessNode, Master, make_component
 from orchestrator.recording import Recorder
@@ -217,7 +218,7 @@ class Case:
         total_revs = tm.settle_revs + tm.window_revs
         if trimmed is None:
             total_revs += tm.spinup_revs + tm.trim_revs * tm.trim_max_iter
-        prog = _Progress(self.cfg.output.progress, total_revs,
+        prog = _Progress(self.cfg.output.progress and verbosity() >= 1, total_revs,
                          f"{self.graph.name} mu={self.mu:g} {self.sense}", self.spr)
         m = Master(nodes, trim_conns, self.dt, self.spr, record_ports={self.rotor:
                    Recorder.rotor_ports()}, controls=ctrl, taps=taps)

@@ -3,8 +3,7 @@ and run its cases (orchestrator/protocol.py)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
+from orchestrator.console import check_out_dir, say
 from orchestrator.errors import UsageError
 from orchestrator.protocol import run_all
 from orchestrator.results import format_summary_table
@@ -28,10 +27,10 @@ def cli_run(args) -> int:
         raise UsageError(str(exc)) from exc
     if args.mode:
         cfg.mode = args.mode
-    out = Path(args.out)
-    print(f"encounter run: {len(cfg.graphs)} graph(s) x {len(cfg.mu)} mu x {len(cfg.senses)} "
-          f"sense(s), mode {cfg.mode}, components {cfg.components}")
-    rows = run_all(cfg, out)
-    print(format_summary_table(rows))
-    print(f"results: {out}/summary.csv, per case {out}/<graph>_mu<mu>_<sense>/")
+    out = check_out_dir(args.out)
+    say(f"encounter run: {len(cfg.graphs)} graph(s) x {len(cfg.mu)} mu x {len(cfg.senses)} "
+        f"sense(s), mode {cfg.mode}, components {cfg.components}")
+    rows = run_all(cfg, out, echo=say)
+    say(format_summary_table(rows))
+    say(f"results: {out}/summary.csv, per case {out}/<graph>_mu<mu>_<sense>/", level=0)
     return 0

@@ -11,6 +11,7 @@ is orchestrator/protocol.py.
 from __future__ import annotations
 
 import dataclasses
+import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -358,7 +359,14 @@ def fmu_for(cfg: RunConfig, kind: str, params: dict) -> Path:
             return Path(module.fmu_for(kind, struct, cfg.fmu_dir))
         except ValueError as exc:
             raise RunConfigError(str(exc)) from exc
-    from fmus.build import build_fmu
+    from fmus.build import build_fmu, find_fmu, fmu_path
+    from orchestrator.console import say
 
     # fmus.build caches by structural configuration and source hash
-    return Path(build_fmu(kind, struct, cfg.fmu_dir))
+    if find_fmu(kind, struct, cfg.fmu_dir) is not None:
+        return fmu_path(kind, struct, cfg.fmu_dir)
+    say(f"building the {kind} FMU ({struct}) into {fmu_path(kind, struct, cfg.fmu_dir)}")
+    t0 = time.perf_counter()
+    path = Path(build_fmu(kind, struct, cfg.fmu_dir))
+    say(f"built {path} in {time.perf_counter() - t0:.0f} s")
+    return path

@@ -245,6 +245,9 @@ def cli_export(args) -> int:
         graph = load_graph(args.graph)
     except (RunConfigError, GraphError) as exc:
         raise UsageError(str(exc)) from exc
+    from orchestrator.console import check_out_dir, say
+
+    check_out_dir(args.out)
     if args.mu is not None and not 0.0 <= args.mu <= 0.5:
         raise UsageError(f"--mu {args.mu}: must lie in [0, 0.5]")
     mu = cfg.mu[0] if args.mu is None else args.mu
@@ -257,6 +260,6 @@ def cli_export(args) -> int:
     fmus, params, inputs = case_ssp_inputs(case, controls)
     out = Path(args.out) / f"{graph.name}.ssp"
     export_ssp(graph, fmus, params, inputs, case.dt, out, stop_time=args.revs * 2 * np.pi)
-    print(f"wrote {out} (step {ssp_step(case.dt)!r}, {len(graph.nodes)} FMUs; run with "
-          f"libcosimpy CosimExecution.from_ssp_file)")
+    say(f"wrote {out} (step {ssp_step(case.dt)!r}, {len(graph.nodes)} FMUs; run with "
+        f"libcosimpy CosimExecution.from_ssp_file)", level=0)
     return 0
