@@ -293,12 +293,12 @@ class Case:
 
     def rotor_trim_path(self) -> str:
         """"library" or "master" (``RunConfig.rotor_trim`` with "auto" resolved)."""
+        # "auto" drives the rotor through the master's calls in both modes, so that a run in
+        # process and through the FMUs trim along the same arithmetic and their histories stay
+        # bitwise identical (the library path accumulates t + dt and differs by ~1e-15 rad)
         if self.cfg.rotor_trim != "auto":
             return self.cfg.rotor_trim
-        from components.rotor import RotorComponent
-
-        own = issubclass(self.classes["Rotor"], RotorComponent)
-        return "library" if own and self.cfg.mode == "inprocess" else "master"
+        return "master"
 
     def inflow_feedback(self, ct: float) -> float:
         """1 + (sigma a / 4) d lambda / d C_T with lambda from Glauert's momentum theory
