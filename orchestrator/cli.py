@@ -19,6 +19,7 @@ SUBCOMMAND_MODULES = [
     "fmus.build",
     "orchestrator.run",
     "orchestrator.ssp",
+    "orchestrator.sweep",
     "orchestrator.demo",
 ]
 

@@ -1,0 +1,264 @@
+"""Figures laid out like the paper's (Whitehouse & Brown, Figs. 2-5) and the case histories,
+drawn from saved results only, so ``encounter plot DIR`` redraws them without recomputing.
+
+- Fig. 3: dCT/CT*, dbeta1c, dbeta1s against mu, levels 2 and 3 and the analytic model
+  (Eqs. 8-11, components.analytic), one column per vortex sense;
+- Fig. 4: the same for levels 0 and 1 (level 2 thin, for reference);
+- Fig. 5: the long-period variability of CT/CT*, beta1c, beta1s, levels 0 and 1;
+- Fig. 2: beta1c and beta1s of the trimmed isolated rotor against mu, one line per graph
+  (W's wake, uniform inflow, dynamic inflow);
+- history of every case: C_T, flapping and (a free vortex) the core displacement, the vortex
+  introduction and the measurement window marked.
+
+A point whose case did not settle is drawn open, one whose trim did not converge with a cross;
+failed cases are left out and listed in the caption. Angles in degrees, mu on the x axis.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.store import atomic_path
+
+LEVEL_STYLE = {0: ("tab:red", "o"), 1: ("tab:blue", "s"), 2: ("tab:green", "^"),
+               3: ("tab:purple", "D")}
+RESPONSE = [("dCT_over_CT", "ΔC_T / C_T*"), ("dbeta1c_deg", "Δβ1c (deg)"),
+            ("dbeta1s_deg", "Δβ1s (deg)")]
+VARIABILITY = [("var_CT_over_CT", "var C_T / C_T*"), ("var_beta1c_deg", "var β1c (deg)"),
+               ("var_beta1s_deg", "var β1s (deg)")]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def _truthy(v) -> bool:
+    return v is True or str(v).lower() == "true"
+
+
+def analytic_lines(mu: np.ndarray, sense: str, vortex: dict | None = None) -> dict:
+    """Eqs. 8-11 (components.analytic) along mu, in the summary's units (degrees)."""
+    from components.analytic import eq8_11_perturbations, paper_moments
+    from components.vortex.profiles import make_profile
+
+    v = vortex or {}
+    prof = make_profile(v.get("profile", "mccormick"), v.get("rc", 0.4484), v.get("vc", 0.0857))
+    s = 1 if sense == "positive" else -1
+    moments = paper_moments(prof, s)
+    out = {k: [] for k, _ in RESPONSE}
+    for m in mu:
+        r = eq8_11_perturbations(prof, float(m), s, moments_cache=moments)
+        out["dCT_over_CT"].append(r["dCT_over_CT"])
+        out["dbeta1c_deg"].append(np.degrees(r["dbeta1c"]))
+        out["dbeta1s_deg"].append(np.degrees(r["dbeta1s"]))
+    return {k: np.array(v_) for k, v_ in out.items()}
+
+
+def _level(r) -> int | None:
+    try:
+        return int(r.get("level"))
+    except (TypeError, ValueError):
+        return None
+
+
+def _points(ax, rows, key, level, color, marker, label, lw=1.2):
+    rs = sorted((r for r in rows if _level(r) == level and r.get("status") == "done"),
+                key=lambda r: r["mu"])
+    if not rs:
+        return
+    mu = np.array([r["mu"] for r in rs])
+    y = np.array([r.get(key, np.nan) for r in rs], dtype=float)
+    ax.plot(mu, y, "-", color=color, lw=lw, label=label)
+    settled = np.array([_truthy(r.get("settled")) for r in rs])
+    trimmed = np.array([_truthy(r.get("trim_converged", True)) for r in rs])
+    ax.plot(mu[settled], y[settled], marker, color=color, ms=5, ls="none")
+    ax.plot(mu[~settled], y[~settled], marker, color=color, ms=6, ls="none", mfc="none")
+    if np.any(~trimmed):
+        ax.plot(mu[~trimmed], y[~trimmed], "x", color="k", ms=8, ls="none")
+
+
+def _legend_notes(fig, rows) -> None:
+    failed = [r["name"] for r in rows if r.get("status") == "failed"]
+    note = "filled: settled; open: not settled; x: trim not converged"
+    if failed:
+        note += f"; failed (not shown): {', '.join(failed[:6])}" + (" ..." if len(failed) > 6
+                                                                    else "")
+    fig.text(0.01, 0.005, note, fontsize=7)
+
+
+def figure_response(path: Path, rows: list[dict], levels: tuple[int, ...], title: str,
+                    quantities=RESPONSE, analytic: bool = True, vortex: dict | None = None,
+                    reference_level: int | None = None) -> Path | None:
+    """Figs. 3-5 layout: one row per quantity, one column per sense, one line per level."""
+    senses = [s for s in ("positive", "negative") if any(r.get("sense") == s for r in rows)]
+    if not senses or not any(_level(r) in levels for r in rows):
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(len(quantities), len(senses), figsize=(5.2 * len(senses), 8.4),
+                             sharex=True, squeeze=False)
+    mus = [r["mu"] for r in rows if _level(r) in levels]
+    grid = np.linspace(0.0, max(0.35, max(mus)), 36)
+    for j, sense in enumerate(senses):
+        rs = [r for r in rows if r.get("sense") == sense]
+        ana = analytic_lines(grid, sense, vortex) if analytic else None
+        for i, (key, label) in enumerate(quantities):
+            ax = axes[i, j]
+            for lv in levels:
+                color, marker = LEVEL_STYLE[lv]
+                _points(ax, rs, key, lv, color, marker, f"level {lv}")
+            if reference_level is not None:
+                _points(ax, rs, key, reference_level, "0.6", ".", f"level {reference_level}",
+                        lw=0.8)
+            if ana is not None and key in ana:
+                ax.plot(grid, ana[key], "k--", lw=1.0, label="analytic (Eqs. 8-11)")
+            ax.axhline(0.0, color="0.8", lw=0.6)
+            ax.set_ylabel(label)
+            if i == 0:
+                ax.set_title(f"{sense} vortex", fontsize=10)
+        axes[-1, j].set_xlabel("advance ratio μ")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(title, fontsize=11)
+    _legend_notes(fig, rows)
+    fig.tight_layout(rect=(0, 0.02, 1, 0.97))
+    return _save(fig, path)
+
+
+def figure2(path: Path, rows: list[dict]) -> Path | None:
+    """beta1c and beta1s of the trimmed isolated rotor (cyclic held fixed) against mu, one
+    line per graph (wake model)."""
+    rs = [r for r in rows if r.get("status") == "done" and "trim_beta1c_deg" in r]
+    if not rs:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(6, 7), sharex=True)
+    for g in sorted({r["graph"] for r in rs}):
+        gr = sorted((r for r in rs if r["graph"] == g), key=lambda r: r["mu"])
+        mu = [r["mu"] for r in gr]
+        for ax, key in zip(axes, ("trim_beta1c_deg", "trim_beta1s_deg")):
+            ax.plot(mu, [r[key] for r in gr], "o-", ms=4, label=g)
+    axes[0].set_ylabel("β1c (deg)")
+    axes[1].set_ylabel("β1s (deg)")
+    axes[1].set_xlabel("advance ratio μ")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Fig. 2: flapping of the isolated rotor, cyclic held fixed", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# -- histories ------------------------------------------------------------------------------------
+
+def read_history(path: Path) -> dict[str, np.ndarray]:
+    with open(path, newline="") as f:
+        names = next(csv.reader(f))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def history_from_recorder(rec) -> dict[str, np.ndarray]:
+    names, data = rec.columns()
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def plot_history_columns(path: Path, h: dict[str, np.ndarray], title: str, t_intro: float,
+                         settle_revs: float, window_revs: float) -> Path:
+    """C_T, flapping and (when it moves) the vortex core displacement against revolutions,
+    the vortex introduction (dotted) and the measurement window (shaded) marked."""
+    plt = _plt()
+    revs = h["t"] / (2 * np.pi)
+    core = sorted(k for k in h if k.startswith("core_"))
+    disp = {k: h[k] - h[k][np.searchsorted(h["t"], t_intro)] for k in core} if core else {}
+    moving = any(np.ptp(v) > 1e-9 for v in disp.values())
+    fig, axes = plt.subplots(3 if moving else 2, 1, figsize=(8, 8.5 if moving else 6),
+                             sharex=True)
+    axes[0].plot(revs, h["CT"], lw=0.8)
+    axes[0].set_ylabel("C_T")
+    for name in ("beta0_deg", "beta1c_deg", "beta1s_deg"):
+        axes[1].plot(revs, h[name], lw=0.8, label=name.replace("_deg", ""))
+    axes[1].set_ylabel("flap (deg)")
+    axes[1].legend(loc="best", fontsize=8)
+    if moving:
+        for k, v in disp.items():
+            if np.ptp(v) > 1e-9:
+                axes[2].plot(revs, v, lw=0.8, label=f"d{k[5:]}")
+        axes[2].set_ylabel("vortex core displacement (R)")
+        axes[2].legend(loc="best", fontsize=7, ncol=3)
+    r0 = t_intro / (2 * np.pi)
+    for ax in axes:
+        ax.axvline(r0, color="k", ls=":", lw=0.8)
+        ax.axvspan(r0 + settle_revs, r0 + settle_revs + window_revs, color="0.9", zorder=0)
+    axes[0].text(r0 + settle_revs, axes[0].get_ylim()[1], " measurement window", va="top",
+                 fontsize=7)
+    axes[-1].set_xlabel("revolutions (dotted: vortex introduced)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_case_history(path: Path, rec, title: str, t_intro: float, timespec) -> Path:
+    return plot_history_columns(path, history_from_recorder(rec), title, t_intro,
+                                timespec.settle_revs, timespec.window_revs)
+
+
+def redraw_histories(root: Path) -> list[Path]:
+    """history.png of every done case folder, from its history.csv and case.json."""
+    import json
+
+    out = []
+    for d in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        hist, meta = d / "history.csv", d / "case.json"
+        if not (hist.is_file() and meta.is_file()):
+            continue
+        m = json.loads(meta.read_text())
+        t = m["resolved"]["time"] if "resolved" in m else {}
+        out.append(plot_history_columns(d / "history.png", read_history(hist), d.name,
+                                        m["t_intro"], t.get("settle_revs", 0),
+                                        t.get("window_revs", 0)))
+    return out
+
+
+def transverse_figure(path: Path, root: Path, rows: list[dict]) -> Path | None:
+    """The response during the passage of a vortex lying across the flight path: C_T/C_T*
+    and the flapping of every case against revolutions since the vortex was introduced."""
+    import json
+
+    cases = [r for r in rows if r.get("status") == "done"]
+    if not cases:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for r in cases:
+        d = root / r["name"]
+        d = d if d.is_dir() else root / f"{r['name']}-{r['key']}"
+        if not (d / "history.csv").is_file():
+            continue
+        h = read_history(d / "history.csv")
+        m = json.loads((d / "case.json").read_text())
+        revs = (h["t"] - m["t_intro"]) / (2 * np.pi)
+        sel = revs >= 0
+        ct0 = r.get("CT_trim") or 1.0
+        axes[0].plot(revs[sel], h["CT"][sel] / ct0 - 1, lw=0.8, label=r["name"])
+        for ax, k in zip(axes[1:], ("beta0_deg", "beta1c_deg", "beta1s_deg")):
+            ax.plot(revs[sel], h[k][sel], lw=0.8)
+    axes[0].set_ylabel("C_T / C_T,trim - 1")
+    for ax, k in zip(axes[1:], ("β0", "β1c", "β1s")):
+        ax.set_ylabel(f"{k} (deg)")
+    axes[-1].set_xlabel("revolutions since the vortex was introduced")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Vortex across the flight path: response during the passage", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,124 @@
+"""Atomic result files and the case store of a sweep (issue 12).
+
+Every result file is written to a temporary name in its own folder and renamed over the final
+name (``os.replace`` is atomic on POSIX), so a reader sees either the old file or the whole new
+one, never half of it. A case is committed the same way as a folder: its files are written into
+``.tmp-<key>-<pid>/`` and the folder is renamed to ``<name>-<key>/`` only when the last file is
+complete; ``status.json`` inside it says whether it is done, failed or incomplete. Anything
+under a ``.tmp-`` name is never trusted and is removed by the next sweep.
+
+Layout of a sweep folder::
+
+    run.json                     versions, FMUs and hashes, date, every resolved case
+    summary.csv, summary.json    one row per case of the scenario (failure rows included)
+    <name>-<key>/status.json     {"status": "done" | "failed" | "incomplete", ...}
+    <name>-<key>/case.json       resolved configuration, trim, summary row (done cases)
+    <name>-<key>/history.csv     time history (done cases)
+    .progress/<key>.json         revolutions done of a running case
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path`` (same suffix, so writers that infer the format
+    from it work); on success it is renamed over ``path``, on failure removed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{path.stem}-", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def atomic_write_json(path: str | Path, data) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
+
+
+def read_json(path: str | Path):
+    """The JSON document at ``path``, or None when it is missing or not valid JSON."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+class CaseStore:
+    """The committed cases of one sweep folder, addressed by case key."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+
+    def folder(self, name: str, key: str) -> Path:
+        return self.root / f"{name}-{key}"
+
+    def status(self, name: str, key: str) -> dict | None:
+        """``status.json`` of the committed case, or None when there is none."""
+        return read_json(self.folder(name, key) / "status.json")
+
+    def is_done(self, name: str, key: str) -> bool:
+        st = self.status(name, key)
+        return bool(st and st.get("status") == "done")
+
+    def staging(self, key: str) -> Path:
+        """A fresh private folder to write a case into before ``commit``."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=f".tmp-{key}-{os.getpid()}-", dir=self.root))
+
+    def commit(self, staging: Path, name: str, key: str, status: dict) -> Path:
+        """Write ``status.json`` last, then rename the staging folder to the case folder,
+        replacing an earlier failed or incomplete attempt."""
+        atomic_write_json(staging / "status.json", status)
+        final = self.folder(name, key)
+        if final.exists():
+            old = final.with_name(f".tmp-old-{final.name}-{os.getpid()}")
+            os.replace(final, old)
+            shutil.rmtree(old, ignore_errors=True)
+        os.replace(staging, final)
+        return final
+
+    def progress_file(self, key: str) -> Path:
+        return self.root / ".progress" / f"{key}.json"
+
+    def clean_stale(self) -> list[str]:
+        """Remove what an interrupted writer left (``.tmp-*`` entries, progress files)."""
+        gone = []
+        if not self.root.is_dir():
+            return gone
+        for p in self.root.glob(".tmp-*"):
+            gone.append(p.name)
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    p.unlink()
+        shutil.rmtree(self.root / ".progress", ignore_errors=True)
+        return gone

@@ -1,0 +1,738 @@
+"""Sweeps: every case of a scenario on Dask, stored by key, resumable (issue 12; issue 13 item 6).
+
+A scenario is a run file (orchestrator/run.py, docs/orchestrator.md) with an optional ``[sweep]``
+table naming extra axes: any component or protocol parameter, as ``"table.key" = [values]``
+with table one of rotor, wake, vortex, build, time, trim::
+
+    [sweep]
+    "vortex.rc" = [0.3, 0.4484]
+    "wake.grid_h" = [0.2, 0.1]
+
+The cases are the product of the axes with the run file's graphs x mu x senses. Every axis
+combination is validated as a whole run file before anything runs (a bad key or value is a
+one-line error, exit 2, nothing written).
+
+Each case is stored under a key: the SHA-256 of its fully resolved configuration (every node's
+parameters, the graph's connections, mu, sense, times, trim targets, mode, component set) and
+of the code version (the hash of the Python sources of components/, fmus/ and orchestrator/),
+so a rerun skips finished cases and any change of configuration or code recomputes. Cases that
+share a trim (same trim graph, advance ratio, trim-node parameters and times; e.g. levels 0 and
+1, and 2 and 3) form one task: the trim is computed once and the levels continue from its saved
+state. Tasks run on a Dask ``LocalCluster`` (processes, one thread each, so numba kernels stay
+serial per worker) or on an existing cluster given by its scheduler address (the workers must
+see the output folder and the FMU folder on a shared file system).
+
+Faults: a failing case becomes a failure row (component, simulation time, quantity, message)
+and the others go on; its FMUs are terminated and their extracted folders removed on every path
+out. SIGINT or SIGTERM stop every running case after its current step; those cases are stored
+as incomplete (rerun them by running the sweep again) and the command exits with 130 or 143.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import datetime
+import hashlib
+import itertools
+import json
+import os
+import re
+import signal
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.errors import UsageError
+from orchestrator.store import CaseStore, atomic_path, atomic_write_json, read_json
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+#: tables a [sweep] axis may name ("table.key")
+AXIS_TABLES = ("rotor", "wake", "vortex", "build", "time", "trim")
+#: exit codes after a signal (128 + signal number, the shell's convention)
+SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class Interrupted(Exception):
+    """A stop was requested (SIGINT/SIGTERM); raised after the step that was running."""
+
+
+# -- code version ---------------------------------------------------------------------------------
+
+#: orchestrator modules that only schedule, store or present results: not part of the code
+#: version, so that redrawing a figure does not invalidate finished cases
+_PRESENTATION = {"sweep.py", "store.py", "figures.py", "report.py", "cli.py", "demo.py",
+                 "ssp.py"}
+
+
+def code_version() -> str:
+    """Hash of the Python sources that compute a case (components/, fmus/, orchestrator/
+    without the presentation modules)."""
+    h = hashlib.sha256()
+    for top in ("components", "fmus", "orchestrator"):
+        for path in sorted((PROJECT_ROOT / top).rglob("*.py")):
+            if top == "orchestrator" and path.name in _PRESENTATION:
+                continue
+            h.update(str(path.relative_to(PROJECT_ROOT)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def git_commit() -> str | None:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "-C", str(PROJECT_ROOT), "rev-parse", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(PROJECT_ROOT), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode:
+        return None
+    return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+def package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vortex-encounter")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+# -- scenarios ------------------------------------------------------------------------------------
+
+@dataclass
+class CaseSpec:
+    """One case of a scenario: which run document, which graph, mu and sense."""
+
+    name: str
+    key: str
+    doc_index: int            # index into Scenario.docs
+    graph_index: int          # index into that document's graphs
+    graph: str
+    level: object
+    mu: float
+    sense: str
+    axes: dict
+    trim_key: str
+    resolved: dict            # the fully resolved configuration (hashed into key)
+
+
+@dataclass
+class Scenario:
+    source: str
+    description: str
+    docs: list[dict]          # one validated run document per axis combination
+    axes: dict[str, list]
+    cases: list[CaseSpec] = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+
+def _axis_label(name: str, value) -> str:
+    return f"{name.split('.', 1)[1]}{value:g}" if isinstance(value, float) else \
+        f"{name.split('.', 1)[1]}{value}"
+
+
+def _safe(s: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", s)
+
+
+def load_scenario(path: str | Path, mode: str | None = None) -> Scenario:
+    """Read and validate a scenario file completely (UsageError naming the bad key/value)."""
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"scenario {str(path)!r} not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"scenario {str(p)!r}: {exc}") from exc
+    return scenario_from_dict(data, str(p), p.parent, mode)
+
+
+def _resolve_graph_refs(doc: dict, base_dir: Path | None) -> None:
+    """Make the graph file names of [cases] graphs absolute, so workers started elsewhere
+    find them."""
+    refs = doc.get("cases", {}).get("graphs")
+    if not isinstance(refs, list) or base_dir is None:
+        return
+    out = []
+    for ref in refs:
+        if isinstance(ref, str) and Path(ref).suffix and not Path(ref).is_absolute():
+            cand = base_dir / ref
+            out.append(str(cand.resolve()) if cand.exists() else ref)
+        else:
+            out.append(ref)
+    doc["cases"]["graphs"] = out
+
+
+def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | None = None,
+                       mode: str | None = None) -> Scenario:
+    from orchestrator.run import RunConfigError, case_dir_name, node_params, run_config_from_dict
+
+    where = f"scenario {source}"
+    data = copy.deepcopy(data)
+    axes_doc = data.pop("sweep", {})
+    if not isinstance(axes_doc, dict):
+        raise UsageError(f"{where} [sweep]: expected a table of \"table.key\" = [values]")
+    axes: dict[str, list] = {}
+    for name, values in axes_doc.items():
+        table, _, key = name.partition(".")
+        if table not in AXIS_TABLES or not key:
+            raise UsageError(f"{where} [sweep] {name!r}: an axis is \"table.key\" with table one "
+                             f"of {list(AXIS_TABLES)}")
+        if not isinstance(values, list) or not values:
+            raise UsageError(f"{where} [sweep] {name!r} = {values!r}: must be a non-empty list")
+        axes[name] = values
+    if mode is not None:
+        data["mode"] = mode
+    # relative to the current folder, as for `encounter run`; absolute for the workers
+    if isinstance(data.get("fmu_dir", ""), str):
+        data["fmu_dir"] = str(Path(data.get("fmu_dir", "build/fmus")).resolve())
+    _resolve_graph_refs(data, base_dir)
+    docs, combos = [], []
+    for values in itertools.product(*axes.values()) if axes else [()]:
+        doc = copy.deepcopy(data)
+        combo = dict(zip(axes, values))
+        for name, v in combo.items():
+            table, _, key = name.partition(".")
+            doc.setdefault(table, {})[key] = v
+        try:
+            cfg = run_config_from_dict(doc, source, base_dir)
+        except RunConfigError as exc:
+            label = ", ".join(f"{k} = {v!r}" for k, v in combo.items())
+            raise UsageError(f"{exc}" + (f" (sweep axes {label})" if label else "")) from exc
+        docs.append(doc)
+        combos.append((combo, cfg))
+    scen = Scenario(source, data.get("description", ""), docs, axes)
+    version = code_version()
+    for di, (combo, cfg) in enumerate(combos):
+        for gi, g in enumerate(cfg.graphs):
+            trim_g = g.trim_graph()
+            trim_conns = sorted(str(c) for c in trim_g.resolve())
+            for mu in cfg.mu:
+                for sense in cfg.senses:
+                    params = {n: node_params(cfg, g, n, mu, sense) for n in g.nodes}
+                    common = {"mode": cfg.mode, "components": cfg.components,
+                              "time": dataclasses.asdict(cfg.time),
+                              "targets": {"CT": cfg.targets.CT, "tol_ct": cfg.targets.tol_ct,
+                                          "tol_beta": float(cfg.targets.tol_beta)},
+                              "snapshots": cfg.output.snapshots, "code": version}
+                    resolved = {"graph": g.name, "connections": sorted(str(c) for c in
+                                                                       g.resolve()),
+                                "mu": mu, "sense": sense, "params": params, **common}
+                    key = _hash(resolved)
+                    trim_key = _hash({"trim_connections": trim_conns, "mu": mu,
+                                      "params": {n: params[n] for n in trim_g.nodes}, **common})
+                    name = case_dir_name(g.name, mu, sense)
+                    if combo:
+                        name += "_" + "_".join(_axis_label(k, v) for k, v in combo.items())
+                    scen.cases.append(CaseSpec(_safe(name), key, di, gi, g.name,
+                                               cfg.level_of(g), mu, sense, combo, trim_key,
+                                               resolved))
+    return scen
+
+
+def _hash(obj) -> str:
+    blob = json.dumps(obj, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def trim_groups(cases: list[CaseSpec]) -> list[list[CaseSpec]]:
+    """Cases sharing a trim, in scenario order (the first case of a group trims)."""
+    groups: dict[str, list[CaseSpec]] = {}
+    for c in cases:
+        groups.setdefault(c.trim_key, []).append(c)
+    return list(groups.values())
+
+
+# -- one case, in a worker -------------------------------------------------------------------------
+
+class StepHook:
+    """Called after every macro step of a case: counts revolutions into the progress file
+    (atomically, once a revolution) and raises ``Interrupted`` when a stop was requested."""
+
+    def __init__(self, progress_file: Path | None, stop_file: Path | None, spr: int):
+        self.progress_file = progress_file
+        self.stop_file = stop_file
+        self.spr = spr
+        self.steps = 0
+        self.total_revs = 0.0
+        self.phase = ""
+
+    def begin(self, total_revs: float, phase: str) -> None:
+        self.total_revs = total_revs
+        self.phase = phase
+        self._write()
+
+    def update(self, n: int = 1) -> None:
+        self.steps += n
+        if _STOP["signal"] is not None or (self.stop_file is not None
+                                           and self.steps % 4 == 0
+                                           and self.stop_file.exists()):
+            raise Interrupted(f"stop requested after step {self.steps}")
+        if self.steps % self.spr == 0:
+            self._write()
+
+    def _write(self) -> None:
+        if self.progress_file is not None:
+            atomic_write_json(self.progress_file, {"revs": self.steps / self.spr,
+                                                   "total_revs": self.total_revs})
+
+
+_STOP: dict = {"signal": None}
+
+
+def _hooked_progress(hook: StepHook):
+    """A stand-in for run._Progress that forwards every step to ``hook``."""
+
+    class _P:
+        def __init__(self, enabled, total_revs, desc, spr):
+            hook.begin(total_revs, desc)
+
+        def update(self, n=1):
+            hook.update(n)
+
+        def close(self):
+            pass
+
+    return _P
+
+
+_FAIL_RE = re.compile(r"(?P<component>Rotor|Wake|Vortex|Toy\w+)[ .]")
+_T_RE = re.compile(r"\bt=(?P<t>[-+0-9.eE]+)")
+_Q_RE = re.compile(r"(non-finite [\w ]+?|output \w+\[\d+\]|input \w+\[\d+\])(?: at|[:=,]|$)")
+
+
+def failure_row(exc: BaseException, t_sim: float | None) -> dict:
+    """Component, simulation time, quantity and message of a failed case, read from the
+    ComponentError message convention ("<Kind>.<routine> at t=<t>: <what> ...")."""
+    msg = f"{type(exc).__name__}: {exc}"
+    m = _FAIL_RE.search(str(exc))
+    tm = _T_RE.search(str(exc))
+    q = _Q_RE.search(str(exc))
+    t = float(tm.group("t")) if tm else t_sim
+    return {"component": m.group("component") if m else "orchestrator",
+            "t_fail": t, "quantity": q.group(1).strip() if q else "",
+            "error": msg.splitlines()[0][:500]}
+
+
+def run_group(payload: dict) -> list[dict]:
+    """Run the cases of one trim group (in a Dask worker or in process); returns their status
+    documents. Cases already done are skipped, but the trim still runs if any case needs it."""
+    from orchestrator import run as runmod
+    from orchestrator.master import FmiLog, clear_extracted
+
+    store = CaseStore(payload["root"])
+    stop_file = Path(payload["root"]) / ".stop"
+    out = []
+    trimmed = None
+    log = FmiLog(echo=False)
+    for spec in payload["cases"]:
+        if store.is_done(spec["name"], spec["key"]):
+            out.append(store.status(spec["name"], spec["key"]))
+            continue
+        if _STOP["signal"] is not None or stop_file.exists():
+            out.append({"status": "incomplete", "key": spec["key"], "name": spec["name"],
+                        "reason": "stopped before it started"})
+            continue
+        doc = payload["docs"][spec["doc_index"]]
+        cfg = runmod.run_config_from_dict(copy.deepcopy(doc), payload["source"])
+        cfg.output.progress = False
+        g = cfg.graphs[spec["graph_index"]]
+        case = runmod.Case(cfg, g, spec["mu"], spec["sense"], log)
+        hook = StepHook(store.progress_file(spec["key"]), stop_file, cfg.time.steps_per_rev)
+        staging = store.staging(spec["key"])
+        created = []
+        make_node = case.make_node
+
+        def tracking_make_node(name, extra=None, _make=make_node, _created=created):
+            node = _make(name, extra)
+            _created.append(_terminate_once(node))
+            return node
+
+        case.make_node = tracking_make_node
+        saved_progress = runmod._Progress
+        runmod._Progress = _hooked_progress(hook)
+        ident = {"key": spec["key"], "name": spec["name"], "graph": spec["graph"],
+                 "level": spec["level"], "mu": spec["mu"], "sense": spec["sense"],
+                 **{k: v for k, v in spec["axes"].items()}}
+        t0 = time.perf_counter()
+        try:
+            res = case.run(staging, trimmed=trimmed)
+            if trimmed is None:
+                trimmed = case.trimmed
+            row = {**res.summary, **ident, "status": "done"}
+            if cfg.output.history:
+                res.recorder.write_csv(staging / "history.csv")
+            meta = dict(res.meta)
+            meta["resolved"] = spec["resolved"]
+            meta["summary"] = row
+            atomic_write_json(staging / "case.json", meta)
+            if cfg.output.plots:
+                from orchestrator.figures import plot_case_history
+
+                plot_case_history(staging / "history.png", res.recorder,
+                                  f"{spec['name']}", res.t_intro, cfg.time)
+            status = {"status": "done", "summary": row}
+        except Interrupted as exc:
+            status = {"status": "incomplete", "reason": str(exc), **ident,
+                      "t_reached": hook.steps * 2 * np.pi / cfg.time.steps_per_rev}
+        except Exception as exc:  # noqa: BLE001 - every failure becomes a failure row
+            fail = failure_row(exc, hook.steps * 2 * np.pi / cfg.time.steps_per_rev)
+            status = {"status": "failed", **ident, **fail,
+                      "summary": {**ident, "status": "failed", **fail}}
+        finally:
+            runmod._Progress = saved_progress
+            for node in created:
+                node.terminate()
+            clear_extracted()
+        status["wall_s"] = time.perf_counter() - t0
+        status["fmu_log"] = [m[3] for m in log.messages if m[1] >= 2][-10:]
+        store.commit(staging, spec["name"], spec["key"], status)
+        pf = store.progress_file(spec["key"])
+        if pf.exists():
+            pf.unlink()
+        out.append(status)
+    return out
+
+
+def _terminate_once(node):
+    """Make ``node.terminate`` safe to call again (an FMU freed twice crashes the process)."""
+    inner = node.terminate
+    done = {"v": False}
+
+    def terminate():
+        if done["v"]:
+            return
+        done["v"] = True
+        try:
+            inner()
+        except Exception:  # noqa: BLE001 - cleanup after a failure must not mask it
+            pass
+
+    node.terminate = terminate
+    return node
+
+
+# -- the sweep ------------------------------------------------------------------------------------
+
+def _payload(scen: Scenario, group: list[CaseSpec], root: Path) -> dict:
+    return {"root": str(root), "source": scen.source, "docs": scen.docs,
+            "cases": [dataclasses.asdict(c) for c in group]}
+
+
+def fmu_inventory(scen: Scenario) -> list[dict]:
+    """The FMU files the scenario's cases use (FMI mode), with their SHA-256."""
+    out = []
+    seen = set()
+    for doc in scen.docs:
+        d = Path(doc.get("fmu_dir", "build/fmus"))
+        if doc.get("mode", "fmi") != "fmi" or not d.is_dir():
+            continue
+        for f in sorted(d.rglob("*.fmu")):
+            if f in seen:
+                continue
+            seen.add(f)
+            out.append({"file": str(f), "sha256": hashlib.sha256(f.read_bytes()).hexdigest()})
+    return out
+
+
+def write_run_json(scen: Scenario, root: Path) -> None:
+    atomic_write_json(root / "run.json", {
+        "package_version": package_version(), "git_commit": git_commit(),
+        "code_version": code_version(),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "scenario": scen.source, "description": scen.description, "axes": scen.axes,
+        "python": sys.version.split()[0], "fmus": fmu_inventory(scen),
+        "cases": [{"name": c.name, "key": c.key, "resolved": c.resolved} for c in scen.cases]})
+
+
+def collect_rows(scen: Scenario, root: Path) -> list[dict]:
+    """One row per case in scenario order: the summary of a done case, the failure row of a
+    failed one, a placeholder for a case not (completely) run."""
+    store = CaseStore(root)
+    rows = []
+    for c in scen.cases:
+        st = store.status(c.name, c.key) or {}
+        ident = {"key": c.key, "name": c.name, "graph": c.graph, "level": c.level,
+                 "mu": c.mu, "sense": c.sense, **c.axes}
+        if st.get("status") in ("done", "failed"):
+            rows.append({**ident, **st["summary"]})
+        else:
+            rows.append({**ident, "status": st.get("status", "missing")})
+    return rows
+
+
+def write_summaries(scen: Scenario, root: Path, rows: list[dict]) -> None:
+    import csv
+
+    from orchestrator.recording import SUMMARY_COLUMNS
+
+    cols = ["name", "key", "status"] + list(scen.axes) + [
+        c for c in SUMMARY_COLUMNS if c not in ("name",)] + ["component", "t_fail",
+                                                             "quantity", "error"]
+    with atomic_path(root / "summary.csv") as tmp, open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in r.items()
+                        if k in cols})
+    atomic_write_json(root / "summary.json", rows)
+
+
+def dry_run_lines(scen: Scenario, root: Path) -> list[str]:
+    store = CaseStore(root)
+    lines = []
+    groups = trim_groups(scen.cases)
+    gid = {c.key: i for i, g in enumerate(groups) for c in g}
+    for c in scen.cases:
+        st = (store.status(c.name, c.key) or {}).get("status", "to run")
+        if st == "failed":
+            st = "failed (will run again)"
+        elif st == "incomplete":
+            st = "incomplete (will run again)"
+        lines.append(f"  {c.name:<44} key {c.key}  trim group {gid[c.key] + 1:<3} {st}")
+    n_done = sum(store.is_done(c.name, c.key) for c in scen.cases)
+    lines.append(f"{len(scen.cases)} cases in {len(groups)} trim groups: {n_done} done, "
+                 f"{len(scen.cases) - n_done} to run; output {root}")
+    return lines
+
+
+class _SignalStop:
+    """While active, SIGINT/SIGTERM request a stop after the current step instead of raising."""
+
+    def __enter__(self):
+        self.old = {s: signal.getsignal(s) for s in SIGNAL_EXIT}
+        for s in SIGNAL_EXIT:
+            signal.signal(s, self._handler)
+        _STOP["signal"] = None
+        return self
+
+    def _handler(self, signum, frame):
+        if _STOP["signal"] is not None:   # a second Ctrl-C: stop now
+            raise KeyboardInterrupt
+        _STOP["signal"] = signum
+        print(f"\nencounter sweep: {signal.Signals(signum).name} received, stopping after "
+              f"the current step", file=sys.stderr, flush=True)
+
+    def __exit__(self, *exc):
+        for s, h in self.old.items():
+            signal.signal(s, h)
+        return False
+
+
+def _progress_text(store: CaseStore, scen: Scenario) -> str:
+    parts = []
+    for c in scen.cases:
+        p = read_json(store.progress_file(c.key))
+        if p:
+            parts.append(f"{c.name}: {p['revs']:.0f}/{p['total_revs']:.0f} rev")
+    return "; ".join(parts)
+
+
+def run_sweep(scen: Scenario, root: Path, workers: int = 2, scheduler: str | None = None,
+              progress: bool = True, echo=print) -> tuple[list[dict], int | None]:
+    """Run every case not yet done; returns the rows and the signal that stopped it (or None).
+    ``workers = 0`` runs the groups one after another in this process (no Dask)."""
+    root.mkdir(parents=True, exist_ok=True)
+    store = CaseStore(root)
+    store.clean_stale()
+    (root / ".stop").unlink(missing_ok=True)
+    write_run_json(scen, root)
+    todo = [g for g in trim_groups(scen.cases)
+            if not all(store.is_done(c.name, c.key) for c in g)]
+    n_total = len(scen.cases)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_total, desc="cases", unit="case", file=sys.stderr,
+                   initial=sum(store.is_done(c.name, c.key) for c in scen.cases))
+    stopped = None
+    with _SignalStop():
+        try:
+            if workers == 0:
+                for g in todo:
+                    for st in run_group(_payload(scen, g, root)):
+                        _report(st, echo, bar)
+                    if _STOP["signal"] is not None:
+                        break
+            else:
+                _run_dask(scen, todo, root, workers, scheduler, echo, bar)
+        finally:
+            stopped = _STOP["signal"]
+            _STOP["signal"] = None
+            (root / ".stop").unlink(missing_ok=True)
+            if bar is not None:
+                bar.close()
+    rows = collect_rows(scen, root)
+    write_summaries(scen, root, rows)
+    return rows, stopped
+
+
+def _report(st: dict, echo, bar) -> None:
+    s = st.get("status")
+    name = st.get("name") or st.get("summary", {}).get("name", "?")
+    if s == "done":
+        r = st["summary"]
+        msg = (f"  {name:<44} dCT/CT*={r['dCT_over_CT']:+.4f} "
+               f"settled={'yes' if r['settled'] else 'no'} ({st.get('wall_s', 0):.0f} s)")
+    elif s == "failed":
+        msg = f"  {name:<44} FAILED: {st['component']} t={st['t_fail']}: {st['error']}"
+    else:
+        msg = f"  {name:<44} incomplete ({st.get('reason', '')})"
+    if bar is not None:
+        bar.write(msg, file=sys.stderr)
+        if s in ("done", "failed"):
+            bar.update(1)
+    else:
+        echo(msg)
+
+
+def _start_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded processes. The workers ignore SIGINT and
+    SIGTERM (the dispositions are inherited), so a Ctrl-C reaches only this process, which then
+    asks the running cases to stop after their current step."""
+    from dask.distributed import Client, LocalCluster
+
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNAL_EXIT}
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    return cluster, Client(cluster)
+
+
+def _run_dask(scen, todo, root, workers, scheduler, echo, bar) -> None:
+    from dask.distributed import Client
+
+    store = CaseStore(root)
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except OSError as exc:
+            raise UsageError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from exc
+    else:
+        cluster, client = _start_cluster(workers)
+    try:
+        # the longest groups first, so that the last ones to finish are short
+        order = sorted(todo, key=lambda g: -len(g))
+        futures = [client.submit(run_group, _payload(scen, g, root), pure=False,
+                                 key=f"group-{g[0].trim_key}-{os.getpid()}") for g in order]
+        pending = set(futures)
+        asked_stop = False
+        while pending:
+            time.sleep(0.5)
+            done = {f for f in pending if f.done()}
+            pending -= done
+            for f in done:
+                try:
+                    for st in f.result():
+                        _report(st, echo, bar)
+                except Exception as exc:  # noqa: BLE001 - a lost worker fails one group only
+                    echo(f"  a task failed outside its cases: {type(exc).__name__}: {exc}")
+            if _STOP["signal"] is not None and not asked_stop:
+                (root / ".stop").write_text("stop\n")
+                asked_stop = True
+            if bar is not None:
+                bar.set_postfix_str(_progress_text(store, scen)[:120], refresh=True)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# -- CLI -------------------------------------------------------------------------------------------
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="run every case of a scenario on Dask, resumably",
+                              description="Run the cases of a scenario file (a run file with an "
+                                          "optional [sweep] table of extra axes) on a Dask "
+                                          "cluster; finished cases are skipped on a rerun.")
+    p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/quick.toml")
+    p.add_argument("--workers", type=int, default=2,
+                   help="LocalCluster worker processes (0: run in this process, no Dask)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    p.add_argument("--out", help="output folder (default results/<scenario name>)")
+    p.add_argument("--mode", choices=("fmi", "inprocess"), help="override the scenario's mode")
+    p.add_argument("--dry-run", action="store_true", help="list the cases and which are done")
+    p.add_argument("--no-report", action="store_true", help="skip figures and REPORT.md")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cli_sweep)
+    q = subparsers.add_parser("plot", help="redraw the figures and REPORT.md of a sweep folder",
+                              description="Redraw the paper-style figures and REPORT.md from "
+                                          "the results saved in DIR (nothing is recomputed).")
+    q.add_argument("dir", help="sweep output folder (holds run.json and summary.json)")
+    q.set_defaults(func=cli_plot)
+
+
+def cli_sweep(args) -> int:
+    if args.workers < 0:
+        raise UsageError(f"--workers {args.workers}: must be >= 0")
+    scen = load_scenario(args.scenario, args.mode)
+    root = Path(args.out or f"results/{Path(args.scenario).stem}")
+    if args.dry_run:
+        for line in dry_run_lines(scen, root):
+            print(line)
+        return 0
+    _check_writable(root)
+    t0 = time.perf_counter()
+    print(f"encounter sweep: {scen.description or scen.source}: {len(scen.cases)} cases, "
+          f"{'in process' if args.workers == 0 else args.scheduler or f'{args.workers} workers'}"
+          f", output {root}")
+    rows, stopped = run_sweep(scen, root, args.workers, args.scheduler,
+                              progress=not args.no_progress)
+    from orchestrator.recording import format_summary_table
+
+    done = [r for r in rows if r.get("status") == "done"]
+    if done:
+        print(format_summary_table(done))
+    for r in rows:
+        if r.get("status") == "failed":
+            print(f"FAILED {r['name']}: {r.get('component')} t={r.get('t_fail')}: "
+                  f"{r.get('error')}")
+    if not args.no_report and stopped is None:
+        from orchestrator.report import write_report
+
+        write_report(root)
+    n_fail = sum(r.get("status") == "failed" for r in rows)
+    print(f"wall time {time.perf_counter() - t0:.0f} s; {len(done)} done, {n_fail} failed, "
+          f"{len(rows) - len(done) - n_fail} not done; {root}/summary.csv"
+          + ("" if args.no_report or stopped else f", {root}/REPORT.md"))
+    if stopped is not None:
+        print(f"encounter sweep: stopped by {signal.Signals(stopped).name}; run the same "
+              f"command again to resume", file=sys.stderr)
+        return SIGNAL_EXIT[stopped]
+    return 0
+
+
+def _check_writable(root: Path) -> None:
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        probe = root / f".tmp-probe-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"--out {str(root)!r}: not writable ({exc.strerror})") from exc
+
+
+def cli_plot(args) -> int:
+    root = Path(args.dir)
+    if not (root / "summary.json").is_file():
+        raise UsageError(f"{str(root)!r}: no summary.json (not a sweep output folder)")
+    from orchestrator.report import write_report
+
+    paths = write_report(root)
+    print(f"encounter plot: {', '.join(str(p) for p in paths)}")
+    return 0
