@@ -51,8 +51,8 @@ def finding1(rows, vortex):
     """Level 3 against the analytic model (Eqs. 8-11)."""
     from orchestrator.figures import analytic_lines
 
-    paper = ("Level 3 lies below/above the analytic thrust line by a roughly constant offset "
-             "(the lift-curve curvature of Eq. 20), with a very similar gradient with mu; for "
+    paper = ("Level 3 is offset vertically from the analytic thrust line (the slight negative "
+             "curvature of the Eq. 20 lift curve), with a very similar gradient with mu; for "
              "the positive vortex the gradient softens at high mu (outboard advancing-side "
              "stall).")
     crit = ("offset: level 3 minus analytic dCT/CT* has one sign at every mu; gradient: the "
@@ -324,24 +324,32 @@ def summary_markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def draw_figures(root: Path, rows: list[dict], vortex: dict | None) -> list[Path]:
+def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
+                 suffix: str = "") -> list[Path]:
+    """The paper's figures the rows can fill (or those ``wanted`` names), as
+    ``fig<N><suffix>.png`` in root."""
     from orchestrator import figures as fg
 
-    out = [
-        fg.figure_response(root / "fig3.png", rows, (2, 3),
-                           "Fig. 3: response to the vortex, levels 2 and 3", vortex=vortex),
-        fg.figure_response(root / "fig4.png", rows, (0, 1),
-                           "Fig. 4: response to the vortex, levels 0 and 1", vortex=vortex,
-                           reference_level=2),
-        fg.figure_response(root / "fig5.png", rows, (0, 1),
-                           "Fig. 5: long-period variability, levels 0 and 1",
-                           quantities=fg.VARIABILITY, analytic=False),
-        fg.figure2(root / "fig2.png", rows),
-    ]
-    if any(r.get("vortex.axis") == "y" or "transverse" in str(r.get("name", ""))
-           for r in rows):
-        out.append(fg.transverse_figure(root / "transverse.png", root, rows))
-    out += fg.redraw_histories(root)
+    def want(name):
+        return name in wanted if wanted else name != "transverse"
+
+    out = []
+    if want("fig3"):
+        out.append(fg.figure_response(root / f"fig3{suffix}.png", rows, (2, 3),
+                                      "Fig. 3: response to the vortex, levels 2 and 3",
+                                      vortex=vortex))
+    if want("fig4"):
+        out.append(fg.figure_response(root / f"fig4{suffix}.png", rows, (0, 1),
+                                      "Fig. 4: response to the vortex, levels 0 and 1",
+                                      vortex=vortex, reference_level=2))
+    if want("fig5"):
+        out.append(fg.figure_response(root / f"fig5{suffix}.png", rows, (0, 1),
+                                      "Fig. 5: long-period variability, levels 0 and 1",
+                                      quantities=fg.VARIABILITY, analytic=False))
+    if want("fig2"):
+        out.append(fg.figure2(root / f"fig2{suffix}.png", rows))
+    if want("transverse"):
+        out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root, rows))
     return [p for p in out if p is not None]
 
 
@@ -351,8 +359,21 @@ def write_report(root: Path) -> list[Path]:
     rows = read_json(root / "summary.json") or []
     run = read_json(root / "run.json") or {}
     vortex = _vortex_params(run)
-    figs = draw_figures(root, rows, vortex)
-    findings = evaluate(rows, vortex)
+    axes = list(run.get("axes") or {})
+    combos = sorted({tuple(r.get(a) for a in axes) for r in rows}, key=str) or [()]
+    figs, findings = [], []
+    for combo in combos:
+        sub = [r for r in rows if tuple(r.get(a) for a in axes) == combo]
+        label = ", ".join(f"{a} = {v}" for a, v in zip(axes, combo))
+        suffix = "" if len(combos) == 1 else "_" + "_".join(
+            f"{a.split('.')[-1]}{v}" for a, v in zip(axes, combo))
+        figs += draw_figures(root, sub, vortex, run.get("figures"), suffix)
+        for f in evaluate(sub, vortex):
+            f["axes"] = label
+            findings.append(f)
+    from orchestrator.figures import redraw_histories
+
+    figs += redraw_histories(root)
     done = sum(r.get("status") == "done" for r in rows)
     lines = [f"# Report: {run.get('description') or run.get('scenario', root.name)}", "",
              f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} "
@@ -365,10 +386,12 @@ def write_report(root: Path) -> list[Path]:
     lines.append("| finding | verdict |")
     lines.append("|---|---|")
     for f in findings:
-        lines.append(f"| {f['title']} | **{f['verdict']}** |")
+        lines.append(f"| {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''} | "
+                     f"**{f['verdict']}** |")
     lines.append("")
     for f in findings:
-        lines += [f"### {f['title']}: {f['verdict']}", "", f"*Paper:* {f['paper']}", "",
+        lines += [f"### {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''}: "
+                  f"{f['verdict']}", "", f"*Paper:* {f['paper']}", "",
                   f"*Criterion:* {f['criterion']}", "", "*This run:*", ""]
         lines += [f"- {x}" for x in f["found"]]
         lines.append("")

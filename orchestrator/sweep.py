@@ -53,6 +53,8 @@ from orchestrator.store import CaseStore, atomic_path, atomic_write_json, read_j
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 #: tables a [sweep] axis may name ("table.key")
 AXIS_TABLES = ("rotor", "wake", "vortex", "build", "time", "trim")
+#: figures a scenario may ask for (``figures = [...]``; default: those its cases can fill)
+FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "transverse")
 #: exit codes after a signal (128 + signal number, the shell's convention)
 SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -175,7 +177,14 @@ def _resolve_graph_refs(doc: dict, base_dir: Path | None) -> None:
 
 def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | None = None,
                        mode: str | None = None) -> Scenario:
-    from orchestrator.run import RunConfigError, case_dir_name, node_params, run_config_from_dict
+    from orchestrator.run import (
+        RunConfigError,
+        case_dir_name,
+        component_classes,
+        config_fields,
+        node_params,
+        run_config_from_dict,
+    )
 
     where = f"scenario {source}"
     data = copy.deepcopy(data)
@@ -191,6 +200,10 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
         if not isinstance(values, list) or not values:
             raise UsageError(f"{where} [sweep] {name!r} = {values!r}: must be a non-empty list")
         axes[name] = values
+    figures = data.pop("figures", None)
+    if figures is not None and (not isinstance(figures, list)
+                                or any(f not in FIGURES for f in figures)):
+        raise UsageError(f"{where}: figures = {figures!r}: must be a list of {list(FIGURES)}")
     if mode is not None:
         data["mode"] = mode
     # relative to the current folder, as for `encounter run`; absolute for the workers
@@ -211,7 +224,8 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
             raise UsageError(f"{exc}" + (f" (sweep axes {label})" if label else "")) from exc
         docs.append(doc)
         combos.append((combo, cfg))
-    scen = Scenario(source, data.get("description", ""), docs, axes)
+    scen = Scenario(source, data.get("description", ""), docs, axes,
+                    extra={"figures": figures})
     version = code_version()
     for di, (combo, cfg) in enumerate(combos):
         for gi, g in enumerate(cfg.graphs):
@@ -219,7 +233,12 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
             trim_conns = sorted(str(c) for c in trim_g.resolve())
             for mu in cfg.mu:
                 for sense in cfg.senses:
-                    params = {n: node_params(cfg, g, n, mu, sense) for n in g.nodes}
+                    # every field, defaults included: a default that changes changes the key
+                    classes = component_classes(cfg.components)
+                    params = {n: {k: f.default for k, f in
+                                  config_fields(classes[node.kind]).items()}
+                              | node_params(cfg, g, n, mu, sense)
+                              for n, node in g.nodes.items()}
                     common = {"mode": cfg.mode, "components": cfg.components,
                               "time": dataclasses.asdict(cfg.time),
                               "targets": {"CT": cfg.targets.CT, "tol_ct": cfg.targets.tol_ct,
@@ -308,19 +327,24 @@ def _hooked_progress(hook: StepHook):
 
 _FAIL_RE = re.compile(r"(?P<component>Rotor|Wake|Vortex|Toy\w+)[ .]")
 _T_RE = re.compile(r"\bt=(?P<t>[-+0-9.eE]+)")
-_Q_RE = re.compile(r"(non-finite [\w ]+?|output \w+\[\d+\]|input \w+\[\d+\])(?: at|[:=,]|$)")
+_Q_RE = re.compile(r"(non-finite (?:induced velocity|[\w-]+)|output \w+\[\d+\]|input \w+\[\d+\])")
 
 
 def failure_row(exc: BaseException, t_sim: float | None) -> dict:
-    """Component, simulation time, quantity and message of a failed case, read from the
-    ComponentError message convention ("<Kind>.<routine> at t=<t>: <what> ...")."""
+    """Component, simulation time, quantity and message of a failed case: the node whose step
+    raised (see ``_watch``), else what the ComponentError message convention names
+    ("<Kind>.<routine> at t=<t>: <what> ...")."""
     msg = f"{type(exc).__name__}: {exc}"
     m = _FAIL_RE.search(str(exc))
     tm = _T_RE.search(str(exc))
     q = _Q_RE.search(str(exc))
+    component = m.group("component") if m else "orchestrator"
     t = float(tm.group("t")) if tm else t_sim
-    return {"component": m.group("component") if m else "orchestrator",
-            "t_fail": t, "quantity": q.group(1).strip() if q else "",
+    where = getattr(exc, "encounter_node", None)
+    if where is not None:   # the node whose step raised (name, kind, t at the step's start)
+        component = f"{where[1]} {where[0]}"
+        t = where[2] if tm is None else t
+    return {"component": component, "t_fail": t, "quantity": q.group(1).strip() if q else "",
             "error": msg.splitlines()[0][:500]}
 
 
@@ -355,7 +379,7 @@ def run_group(payload: dict) -> list[dict]:
 
         def tracking_make_node(name, extra=None, _make=make_node, _created=created):
             node = _make(name, extra)
-            _created.append(_terminate_once(node))
+            _created.append(_watch(node))
             return node
 
         case.make_node = tracking_make_node
@@ -404,8 +428,20 @@ def run_group(payload: dict) -> list[dict]:
     return out
 
 
-def _terminate_once(node):
-    """Make ``node.terminate`` safe to call again (an FMU freed twice crashes the process)."""
+def _watch(node):
+    """Make ``node.terminate`` safe to call again (an FMU freed twice crashes the process) and
+    let an exception raised in ``node.step`` carry the node it came from, for the failure row."""
+    step = node.step
+
+    def watched_step(t, dt):
+        try:
+            step(t, dt)
+        except Exception as exc:
+            if not hasattr(exc, "encounter_node"):
+                exc.encounter_node = (node.name, node.kind, float(t))
+            raise
+
+    node.step = watched_step
     inner = node.terminate
     done = {"v": False}
 
@@ -451,6 +487,7 @@ def write_run_json(scen: Scenario, root: Path) -> None:
         "code_version": code_version(),
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "scenario": scen.source, "description": scen.description, "axes": scen.axes,
+        "figures": scen.extra.get("figures"),
         "python": sys.version.split()[0], "fmus": fmu_inventory(scen),
         "cases": [{"name": c.name, "key": c.key, "resolved": c.resolved} for c in scen.cases]})
 

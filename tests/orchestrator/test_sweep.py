@@ -1,0 +1,282 @@
+"""Sweeps (orchestrator/sweep.py): validation, case keys, resume after SIGKILL, and faults
+survived (issue 12; issue 13 item 6).
+
+The plumbing cases use the toy components in process (about a second a case); the fault cases
+use the real components on the coarsest grids of test_coupled_determinism.py. The expected
+outcomes come from the contract in orchestrator/sweep.py's docstring: a finished case is never
+recomputed, an interrupted sweep resumes to the same summary as an uninterrupted one, a failing
+case is a failure row naming the component, the time and the quantity, the others go on.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.sweep import load_scenario, run_sweep, scenario_from_dict, trim_groups
+
+ROOT = Path(__file__).resolve().parents[2]
+ENCOUNTER = [sys.executable, "-m", "orchestrator.cli"]
+
+TOY = {
+    "description": "toy sweep",
+    "components": "toy",
+    "mode": "inprocess",
+    "cases": {"levels": [0, 1, 2, 3], "mu": [0.05, 0.3], "senses": ["positive"]},
+    "time": {"steps_per_rev": 24, "spinup_revs": 2, "trim_revs": 2, "trim_max_iter": 5,
+             "rotor_trim_revs": 4, "settle_revs": 2, "window_revs": 2},
+    "output": {"plots": False, "progress": False, "history": True},
+}
+
+
+def _summary(path: Path) -> list[dict]:
+    """summary.csv without the columns that may differ between runs (wall time)."""
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
+
+
+def toml_dump(doc: dict) -> str:
+    """TOML for the scenario documents here (dotted axis names are quoted keys)."""
+    def val(v):
+        return json.dumps(v)   # numbers, strings, booleans and lists read back the same
+
+    def key(k):
+        return f'"{k}"' if "." in k else k
+
+    lines = [f"{key(k)} = {val(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            lines += [f"[{k}]"] + [f"{key(kk)} = {val(vv)}" for kk, vv in v.items()]
+    text = "\n".join(lines) + "\n"
+    assert tomllib.loads(text) == doc
+    return text
+
+
+def _write(tmp_path: Path, doc: dict, name="scen.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(toml_dump(doc))
+    return p
+
+
+# -- scenarios and keys --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("patch, needle", [
+    ({"sweep": {"rotr.lock_number": [4.8]}}, "'rotr.lock_number'"),
+    ({"sweep": {"rotor.lock_numbr": [4.8]}}, "lock_numbr"),
+    ({"sweep": {"rotor.lock_number": ["heavy"]}}, "lock_number = 'heavy'"),
+    ({"sweep": {"time.settle_revs": [0]}}, "settle_revs = 0"),
+    ({"cases": {"levels": [0], "mu": [0.9], "senses": ["positive"]}}, "mu = 0.9"),
+    ({"colour": "red"}, "colour"),
+])
+def test_bad_scenarios_are_one_line_errors_and_write_nothing(tmp_path, capsys, patch, needle):
+    doc = copy.deepcopy(TOY) | patch
+    out = tmp_path / "out"
+    rc = main(["sweep", str(_write(tmp_path, doc)), "--out", str(out), "--workers", "0"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not out.exists()
+
+
+def test_case_keys_follow_the_resolved_configuration():
+    a = scenario_from_dict(copy.deepcopy(TOY))
+    b = scenario_from_dict(copy.deepcopy(TOY))
+    assert [c.key for c in a.cases] == [c.key for c in b.cases]
+    assert len({c.key for c in a.cases}) == len(a.cases) == 8
+    # a component parameter as an axis: twice the cases, none sharing a key with the others
+    doc = copy.deepcopy(TOY) | {"sweep": {"rotor.lock_number": [4.8, 6.0]}}
+    s = scenario_from_dict(doc)
+    assert len(s.cases) == 16
+    same = [c for c in s.cases if c.axes["rotor.lock_number"] == 4.8]
+    # 4.8 is the toy rotor's default, so those cases resolve to the configuration of `a`
+    assert {c.key for c in same} == {c.key for c in a.cases}
+    # levels 0 and 1 share a trim (A + W with W convected by the vortex, no vortex during the
+    # trim), as do 2 and 3: per mu one group of each pair
+    groups = trim_groups(a.cases)
+    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1], [0, 1], [2, 3],
+                                                                  [2, 3]]
+
+
+def test_the_bundled_scenarios_load():
+    for name in ("quick", "fig3", "fig4", "fig6", "transverse"):
+        s = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+        assert s.cases, name
+    fig4 = load_scenario(ROOT / "scenarios" / "fig4.toml")
+    mus = sorted({c.mu for c in fig4.cases})
+    assert mus == [0.0, 0.02, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+    assert {c.sense for c in fig4.cases} == {"positive", "negative"}
+    assert {c.level for c in fig4.cases} == {0, 1}
+
+
+# -- resume -------------------------------------------------------------------------------------
+
+def _status(out: Path) -> list[str]:
+    return [json.loads(p.read_text())["status"] for p in out.glob("*/status.json")]
+
+
+def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
+    doc = copy.deepcopy(TOY)
+    doc["time"]["settle_revs"] = 6
+    scen = _write(tmp_path, doc)
+    ref = tmp_path / "ref"
+    run_sweep(load_scenario(scen), ref, workers=0, progress=False, echo=lambda *_: None)
+
+    out = tmp_path / "out"
+    cmd = ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers", "1",
+                       "--no-progress", "--no-report"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and proc.poll() is None:
+            if 1 <= _status(out).count("done") < 8:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)   # the client and its Dask workers
+        proc.wait()
+    n_before = _status(out).count("done")
+    assert 1 <= n_before < 8
+    dry = subprocess.run(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--dry-run"],
+                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    assert f"{n_before} done, {8 - n_before} to run" in dry
+    before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/status.json")
+              if json.loads(p.read_text())["status"] == "done"}
+    rc = subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode
+    assert rc == 0
+    # the finished cases were not recomputed, and nothing half-written is left
+    assert all((out / d / "status.json").stat().st_mtime_ns == t for d, t in before.items())
+    assert not list(out.glob(".tmp-*"))
+    assert _summary(out / "summary.csv") == _summary(ref / "summary.csv")
+    assert sorted(_status(out)) == ["done"] * 8
+
+
+def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_path):
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2]
+    doc["time"]["settle_revs"] = 40
+    scen = _write(tmp_path, doc)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers",
+                                         "0", "--no-progress"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(out.glob(".progress/*.json")):
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "SIGINT" in err and "Traceback" not in err
+    assert "incomplete" in _status(out)
+    rows = json.loads((out / "summary.json").read_text())
+    assert {r["status"] for r in rows} <= {"done", "incomplete", "missing"}
+    # running again finishes what was interrupted
+    rows, stopped = run_sweep(load_scenario(scen), out, workers=0, progress=False,
+                              echo=lambda *_: None)
+    assert stopped is None and [r["status"] for r in rows] == ["done", "done"]
+
+
+# -- faults survived ------------------------------------------------------------------------------
+
+REAL = {
+    "components": "real",
+    "mode": "inprocess",
+    "cases": {"levels": [1], "mu": [0.1, 0.2], "senses": ["positive"]},
+    "time": {"steps_per_rev": 12, "spinup_revs": 1, "trim_revs": 1, "trim_max_iter": 1,
+             "settle_revs": 1, "window_revs": 2},
+    "build": {"n_blades": 3, "n_stations": 6, "lattice_origin_x": -1.5,
+              "lattice_origin_y": -1.5, "lattice_origin_z": -2.0, "lattice_spacing": 0.5,
+              "lattice_nx": 7, "lattice_ny": 7, "lattice_nz": 7},
+    "wake": {"grid_x0": -1.5, "grid_y0": -1.5, "grid_z0": -1.75, "grid_h": 0.25,
+             "grid_nx": 12, "grid_ny": 12, "grid_nz": 10},
+    "vortex": {"grid_x0": -1.5, "grid_y0": -1.5, "grid_z0": -2.0, "grid_h": 0.5,
+               "grid_nx": 8, "grid_ny": 8, "grid_nz": 8},
+    "output": {"plots": False, "progress": False, "history": True},
+}
+#: the fault is injected after this time: during the encounter (trim 2 revolutions of 2 pi)
+T_FAULT = 2.5 * 2 * 3.141592653589793
+
+
+def _terminations(monkeypatch):
+    """Count terminate() calls of in-process nodes, to check that every path out frees them."""
+    from orchestrator import master
+
+    calls = []
+    orig = master.InProcessNode.terminate
+
+    def terminate(self):
+        calls.append(self.name)
+        orig(self)
+
+    monkeypatch.setattr(master.InProcessNode, "terminate", terminate)
+    return calls
+
+
+def test_nan_in_the_wake_vorticity_is_a_failure_row_and_the_sweep_goes_on(tmp_path,
+                                                                          monkeypatch):
+    pytest.importorskip("components.wake")
+    from components.wake import WakeComponent
+
+    step = WakeComponent.do_step
+
+    def poisoned(self, t, dt):
+        if self.config.mu == 0.1 and t > T_FAULT:
+            self.omega.flat[self.omega.size // 2] = float("nan")
+        return step(self, t, dt)
+
+    monkeypatch.setattr(WakeComponent, "do_step", poisoned)
+    calls = _terminations(monkeypatch)
+    scen = scenario_from_dict(copy.deepcopy(REAL))
+    rows, stopped = run_sweep(scen, tmp_path, workers=0, progress=False, echo=lambda *_: None)
+    assert stopped is None
+    bad, good = rows
+    assert bad["status"] == "failed" and good["status"] == "done"
+    assert bad["component"] == "Wake W"
+    assert "non-finite vorticity" in bad["quantity"]
+    assert T_FAULT < bad["t_fail"] < T_FAULT + 2 * 3.141592653589793
+    # every node the failed case created (trim A, W; encounter V) was terminated
+    assert sorted(calls).count("V") == 2 and sorted(calls).count("W") == 2
+    csv_rows = list(csv.DictReader(open(tmp_path / "summary.csv")))
+    assert [r["status"] for r in csv_rows] == ["failed", "done"]
+    assert "non-finite vorticity" in csv_rows[0]["error"]
+
+
+def test_an_exception_in_the_vortex_is_a_failure_row(tmp_path, monkeypatch):
+    pytest.importorskip("components.vortex")
+    from components.vortex import VortexComponent
+
+    step = VortexComponent.do_step
+
+    def broken(self, t, dt):
+        if t > T_FAULT:
+            raise RuntimeError("injected fault")
+        return step(self, t, dt)
+
+    monkeypatch.setattr(VortexComponent, "do_step", broken)
+    calls = _terminations(monkeypatch)
+    doc = copy.deepcopy(REAL)
+    doc["cases"]["mu"] = [0.2]
+    rows, _ = run_sweep(scenario_from_dict(doc), tmp_path, workers=0, progress=False,
+                        echo=lambda *_: None)
+    (row,) = rows
+    assert row["status"] == "failed"
+    assert row["component"] == "Vortex V"
+    assert T_FAULT < row["t_fail"] < T_FAULT + 1.0
+    assert row["error"] == "RuntimeError: injected fault"
+    assert sorted(calls) == ["A", "V", "W"]
+    st = json.loads(next(tmp_path.glob("level1_*/status.json")).read_text())
+    assert st["status"] == "failed"
+    assert not list(tmp_path.glob(".tmp-*"))
