@@ -177,9 +177,9 @@ def _resolve_graph_refs(doc: dict, base_dir: Path | None) -> None:
 
 def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | None = None,
                        mode: str | None = None) -> Scenario:
-    from orchestrator.run import (
+    from orchestrator.protocol import case_dir_name
+    from orchestrator.runfile import (
         RunConfigError,
-        case_dir_name,
         component_classes,
         config_fields,
         node_params,
@@ -351,8 +351,9 @@ def failure_row(exc: BaseException, t_sim: float | None) -> dict:
 def run_group(payload: dict) -> list[dict]:
     """Run the cases of one trim group (in a Dask worker or in process); returns their status
     documents. Cases already done are skipped, but the trim still runs if any case needs it."""
-    from orchestrator import run as runmod
+    from orchestrator import protocol
     from orchestrator.master import FmiLog, clear_extracted
+    from orchestrator.runfile import run_config_from_dict
 
     store = CaseStore(payload["root"])
     stop_file = Path(payload["root"]) / ".stop"
@@ -368,10 +369,10 @@ def run_group(payload: dict) -> list[dict]:
                         "reason": "stopped before it started"})
             continue
         doc = payload["docs"][spec["doc_index"]]
-        cfg = runmod.run_config_from_dict(copy.deepcopy(doc), payload["source"])
+        cfg = run_config_from_dict(copy.deepcopy(doc), payload["source"])
         cfg.output.progress = False
         g = cfg.graphs[spec["graph_index"]]
-        case = runmod.Case(cfg, g, spec["mu"], spec["sense"], log)
+        case = protocol.Case(cfg, g, spec["mu"], spec["sense"], log)
         hook = StepHook(store.progress_file(spec["key"]), stop_file, cfg.time.steps_per_rev)
         staging = store.staging(spec["key"])
         created = []
@@ -383,8 +384,8 @@ def run_group(payload: dict) -> list[dict]:
             return node
 
         case.make_node = tracking_make_node
-        saved_progress = runmod._Progress
-        runmod._Progress = _hooked_progress(hook)
+        saved_progress = protocol._Progress
+        protocol._Progress = _hooked_progress(hook)
         ident = {"key": spec["key"], "name": spec["name"], "graph": spec["graph"],
                  "level": spec["level"], "mu": spec["mu"], "sense": spec["sense"],
                  **{k: v for k, v in spec["axes"].items()}}
@@ -392,7 +393,7 @@ def run_group(payload: dict) -> list[dict]:
         try:
             res = case.run(staging, trimmed=trimmed)
             if trimmed is None:
-                trimmed = case.trimmed
+                trimmed = res.trimmed
             row = {**res.summary, **ident, "status": "done"}
             if cfg.output.history:
                 res.recorder.write_csv(staging / "history.csv")
@@ -414,7 +415,7 @@ def run_group(payload: dict) -> list[dict]:
             status = {"status": "failed", **ident, **fail,
                       "summary": {**ident, "status": "failed", **fail}}
         finally:
-            runmod._Progress = saved_progress
+            protocol._Progress = saved_progress
             for node in created:
                 node.terminate()
             clear_extracted()
@@ -511,7 +512,7 @@ def collect_rows(scen: Scenario, root: Path) -> list[dict]:
 def write_summaries(scen: Scenario, root: Path, rows: list[dict]) -> None:
     import csv
 
-    from orchestrator.recording import SUMMARY_COLUMNS
+    from orchestrator.results import SUMMARY_COLUMNS
 
     cols = ["name", "key", "status"] + list(scen.axes) + [
         c for c in SUMMARY_COLUMNS if c not in ("name",)] + ["component", "t_fail",
@@ -730,7 +731,7 @@ def cli_sweep(args) -> int:
           f", output {root}")
     rows, stopped = run_sweep(scen, root, args.workers, args.scheduler,
                               progress=not args.no_progress)
-    from orchestrator.recording import format_summary_table
+    from orchestrator.results import format_summary_table
 
     done = [r for r in rows if r.get("status") == "done"]
     if done:
