@@ -1,53 +1,44 @@
-"""``encounter demo``: the default scenario (scenarios/demo.toml) — the paper's rotor and a
-positive vortex at mu = 0.05 and 0.3, all four levels, coarse grid — printing the summary
-table and where the results are. If the co-simulation components cannot be imported it falls
-back to the analytic level-3 model (components.analytic) and says so."""
+"""``encounter demo`` (what ``make demo`` runs): the sweep of scenarios/quick.toml — the paper's
+rotor and a positive vortex at mu = 0.05 and 0.3, all four levels, coarse grid — on a Dask
+LocalCluster (orchestrator/sweep.py), printing the summary table and writing the summary, the
+paper-style figures and REPORT.md. A rerun skips the finished cases. If the co-simulation
+components cannot be imported it falls back to the analytic level-3 model (components.analytic)
+and says so."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
-DEMO_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "demo.toml"
+DEMO_FILE = Path(__file__).resolve().parent.parent / "scenarios" / "quick.toml"
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="run the demo scenario (all four levels, coarse)",
-                              description="Trim, vortex encounter and summary for levels 0-3 at "
-                                          "mu = 0.05 and 0.3 on a coarse grid "
-                                          "(scenarios/demo.toml); about 5-10 minutes.")
+    p = subparsers.add_parser("demo", help="run the quick scenario (all four levels, coarse)",
+                              description="Trim, vortex encounter, summary, figures and report "
+                                          "for levels 0-3 at mu = 0.05 and 0.3 on a coarse "
+                                          "grid (scenarios/quick.toml); about 5 minutes on 2 "
+                                          "cores.")
     p.add_argument("--out", default="results/demo", help="output directory")
     p.add_argument("--mode", choices=("fmi", "inprocess"), help="override the scenario's mode")
-    p.add_argument("--scenario", default=str(DEMO_FILE), help="run file (default: demo.toml)")
+    p.add_argument("--scenario", default=str(DEMO_FILE), help="scenario (default: quick.toml)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (0: no Dask)")
     p.set_defaults(func=cli_demo)
 
 
 def cli_demo(args) -> int:
-    from orchestrator.errors import UsageError
-    from orchestrator.protocol import run_all
-    from orchestrator.results import format_summary_table
-    from orchestrator.runfile import RunConfigError, load_run_config
+    import argparse
 
-    out = Path(args.out)
+    from orchestrator.errors import UsageError
+    from orchestrator.sweep import cli_sweep
+
     try:
-        cfg = load_run_config(args.scenario)
-    except RunConfigError as exc:
+        return cli_sweep(argparse.Namespace(
+            scenario=args.scenario, workers=args.workers, scheduler=None, out=args.out,
+            mode=args.mode, dry_run=False, no_report=False, no_progress=False))
+    except UsageError as exc:
         if "physics libraries are not available" in str(exc):
-            return _analytic_fallback(out, exc)
-        raise UsageError(str(exc)) from exc
-    if args.mode:
-        cfg.mode = args.mode
-    t0 = time.perf_counter()
-    print(f"encounter demo: {cfg.description}")
-    print(f"  {len(cfg.graphs)} graphs x {len(cfg.mu)} advance ratios, mode {cfg.mode}, "
-          f"{cfg.time.steps_per_rev} steps/rev, settle {cfg.time.settle_revs} rev, window "
-          f"{cfg.time.window_revs} rev")
-    rows = run_all(cfg, out)
-    print()
-    print(format_summary_table(rows))
-    print(f"\nwall time {time.perf_counter() - t0:.0f} s; results in {out}/ (summary.csv, "
-          f"summary.png, one folder per case with history.csv, history.png, case.json)")
-    return 0
+            return _analytic_fallback(Path(args.out), exc)
+        raise
 
 
 def _analytic_fallback(out: Path, why) -> int:

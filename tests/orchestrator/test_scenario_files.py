@@ -14,7 +14,7 @@ from scenarios.vortex_domain_study import CASES, case_config
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
-@pytest.mark.parametrize("name", ["default.toml", "demo.toml"])
+@pytest.mark.parametrize("name", ["default.toml", "demo.toml", "quick.toml"])
 def test_bundled_run_files_load(name):
     cfg = load_run_config(SCENARIOS / name)
     assert cfg.graphs and cfg.mu
