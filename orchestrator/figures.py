@@ -262,3 +262,153 @@ def transverse_figure(path: Path, root: Path, rows: list[dict]) -> Path | None:
     fig.suptitle("Vortex across the flight path: response during the passage", fontsize=11)
     fig.tight_layout()
     return _save(fig, path)
+
+
+# -- snapshots: ParaView collections and Fig. 6 ----------------------------------------------
+
+_STEP_RE = r"_(\d+)\.vti$"
+
+
+def write_pvd(folder: Path, dt: float, t0: float = 0.0) -> Path | None:
+    """``<folder>.pvd``: the .vti snapshots of ``folder`` as one ParaView collection, each at
+    time t0 + step * dt, step the number ending its name and t0 the time the component started
+    counting (0 for W, which runs from the trim; the introduction for V), so the collections of
+    one case share the simulation's time base and ParaView plays them together."""
+    import re
+
+    files = []
+    for f in sorted(Path(folder).glob("*.vti")):
+        m = re.search(_STEP_RE, f.name)
+        if m:
+            files.append((t0 + int(m.group(1)) * dt, f))
+    if not files:
+        return None
+    lines = ['<?xml version="1.0"?>',
+             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+             "  <Collection>"]
+    lines += [f'    <DataSet timestep="{t:.9g}" group="" part="0" '
+              f'file="{Path(folder).name}/{f.name}"/>' for t, f in files]
+    lines += ["  </Collection>", "</VTKFile>", ""]
+    out = Path(folder).with_suffix(".pvd")
+    from orchestrator.store import atomic_write_text
+
+    atomic_write_text(out, "\n".join(lines))
+    return out
+
+
+#: a low contour of |omega| (Omega) for Fig. 6: the global wake geometry, not its fine detail
+FIG6_CONTOUR = 0.1
+
+
+def _render_surfaces(items, view: str, size=(520, 400)) -> np.ndarray:
+    """Surfaces |omega| = level of the .vti files in ``items`` [(path, colour, level)], seen
+    from the side (along +y) or from above (along -z), rendered off-screen; an RGB array."""
+    import vtk
+    from vtk.util import numpy_support
+
+    ren = vtk.vtkRenderer()
+    ren.SetBackground(1, 1, 1)
+    for path, colour, level in items:
+        reader = vtk.vtkXMLImageDataReader()
+        reader.SetFileName(str(path))
+        reader.Update()
+        img = reader.GetOutput()
+        cd = img.GetCellData()
+        w = numpy_support.vtk_to_numpy(cd.GetArray("omega"))
+        mag = numpy_support.numpy_to_vtk(np.sqrt(np.sum(w.astype(float) ** 2, axis=1)),
+                                         deep=True)
+        mag.SetName("omega_abs")
+        cd.AddArray(mag)
+        cd.SetActiveScalars("omega_abs")
+        c2p = vtk.vtkCellDataToPointData()
+        c2p.SetInputData(img)
+        contour = vtk.vtkContourFilter()
+        contour.SetInputConnection(c2p.GetOutputPort())
+        contour.SetValue(0, level)
+        mapper = vtk.vtkPolyDataMapper()
+        mapper.SetInputConnection(contour.GetOutputPort())
+        mapper.ScalarVisibilityOff()
+        actor = vtk.vtkActor()
+        actor.SetMapper(mapper)
+        actor.GetProperty().SetColor(*colour)
+        actor.GetProperty().SetOpacity(0.85)
+        ren.AddActor(actor)
+    disc = vtk.vtkDiskSource()
+    disc.SetInnerRadius(0.0)
+    disc.SetOuterRadius(1.0)
+    disc.SetCircumferentialResolution(60)
+    dm = vtk.vtkPolyDataMapper()
+    dm.SetInputConnection(disc.GetOutputPort())
+    da = vtk.vtkActor()
+    da.SetMapper(dm)
+    da.GetProperty().SetColor(0.2, 0.2, 0.2)
+    da.GetProperty().SetOpacity(0.35)
+    ren.AddActor(da)
+    cam = ren.GetActiveCamera()
+    cam.SetFocalPoint(-0.5, 0, -0.5)
+    if view == "side":
+        cam.SetPosition(-0.5, -12.0, -0.5)
+        cam.SetViewUp(0, 0, 1)
+    else:
+        cam.SetPosition(-0.5, 0, 12.0)
+        cam.SetViewUp(1, 0, 0)
+    cam.SetParallelProjection(True)
+    cam.SetParallelScale(2.6)
+    win = vtk.vtkRenderWindow()
+    win.SetOffScreenRendering(1)
+    win.AddRenderer(ren)
+    win.SetSize(*size)
+    win.Render()
+    grab = vtk.vtkWindowToImageFilter()
+    grab.SetInput(win)
+    grab.Update()
+    out = grab.GetOutput()
+    nx, ny, _ = out.GetDimensions()
+    arr = numpy_support.vtk_to_numpy(out.GetPointData().GetScalars()).reshape(ny, nx, -1)
+    win.Finalize()
+    return arr[::-1, :, :3]
+
+
+def _case_folder(root: Path, r: dict) -> Path:
+    d = root / f"{r['name']}-{r['key']}"
+    return d if d.is_dir() else root / r["name"]
+
+
+def figure6(path: Path, root: Path, rows: list[dict], level: float = FIG6_CONTOUR) -> Path | None:
+    """Fig. 6 layout: surfaces of constant |omega| (wake grey-blue, vortex red) at the end of
+    each case, from the side and from above; one row per graph, columns per mu and view."""
+    try:
+        import vtk  # noqa: F401 - optional (a test dependency): without it there is no Fig. 6
+    except ImportError:
+        return None
+    cases = []
+    for r in rows:
+        if r.get("status") != "done":
+            continue
+        d = _case_folder(root, r)
+        w = sorted((d / "snapshots_W").glob("*.vti")) if (d / "snapshots_W").is_dir() else []
+        if w:
+            v = sorted((d / "snapshots_V").glob("*.vti")) if (d / "snapshots_V").is_dir() else []
+            cases.append((r, w[-1], v[-1] if v else None))
+    if not cases:
+        return None
+    graphs = list(dict.fromkeys(r["graph"] for r, _, _ in sorted(
+        cases, key=lambda c: (c[0]["graph"] != "isolated_rotor", -(_level(c[0]) or 0)))))
+    mus = sorted({r["mu"] for r, _, _ in cases})
+    plt = _plt()
+    fig, axes = plt.subplots(len(graphs), 2 * len(mus), figsize=(4.2 * 2 * len(mus),
+                                                                 3.4 * len(graphs)),
+                             squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for r, w, v in cases:
+        i, j = graphs.index(r["graph"]), mus.index(r["mu"])
+        items = [(w, (0.35, 0.5, 0.8), level)] + ([(v, (0.85, 0.2, 0.15), level)] if v else [])
+        for k, view in enumerate(("side", "top")):
+            ax = axes[i, 2 * j + k]
+            ax.imshow(_render_surfaces(items, view))
+            ax.set_title(f"{r['graph']}, μ = {r['mu']:g}, {view}", fontsize=9)
+    fig.suptitle(f"Fig. 6: surfaces |ω| = {level:g} Ω of the rotor wake (blue) and the vortex "
+                 f"(red) at the end of each case", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)

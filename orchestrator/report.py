@@ -331,7 +331,7 @@ def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
     from orchestrator import figures as fg
 
     def want(name):
-        return name in wanted if wanted else name != "transverse"
+        return name in wanted if wanted else name not in ("transverse", "fig6")
 
     out = []
     if want("fig3"):
@@ -348,6 +348,8 @@ def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
                                       quantities=fg.VARIABILITY, analytic=False))
     if want("fig2"):
         out.append(fg.figure2(root / f"fig2{suffix}.png", rows))
+    if want("fig6"):
+        out.append(fg.figure6(root / f"fig6{suffix}.png", root, rows))
     if want("transverse"):
         out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root, rows))
     return [p for p in out if p is not None]

@@ -401,6 +401,15 @@ def run_group(payload: dict) -> list[dict]:
             meta["resolved"] = spec["resolved"]
             meta["summary"] = row
             atomic_write_json(staging / "case.json", meta)
+            if cfg.output.snapshots:
+                from orchestrator.figures import write_pvd
+
+                # W counts its steps from t = 0 (the trim); V from its introduction
+                trim_nodes = set(g.trim_graph().nodes)
+                for d in staging.glob("snapshots_*"):
+                    if d.is_dir():
+                        write_pvd(d, 2 * np.pi / cfg.time.steps_per_rev,
+                                  0.0 if d.name[10:] in trim_nodes else res.t_intro)
             if cfg.output.plots:
                 from orchestrator.figures import plot_case_history
 

@@ -280,3 +280,54 @@ def test_an_exception_in_the_vortex_is_a_failure_row(tmp_path, monkeypatch):
     st = json.loads(next(tmp_path.glob("level1_*/status.json")).read_text())
     assert st["status"] == "failed"
     assert not list(tmp_path.glob(".tmp-*"))
+
+
+# -- snapshots ------------------------------------------------------------------------------------
+
+def test_snapshot_collections_share_the_simulation_time_base(tmp_path):
+    # W counts macro steps from t = 0, V from its introduction at t_intro: the .pvd time of
+    # V's step k is t_intro + k dt (the expected times are that definition, dt = 2 pi / 24)
+    import math
+    import xml.etree.ElementTree as ET
+
+    from orchestrator.figures import write_pvd
+
+    dt, t_intro = 2 * math.pi / 24, 10.0
+    for node, steps in (("W", (24, 48)), ("V", (24,))):
+        d = tmp_path / f"snapshots_{node}"
+        d.mkdir()
+        for k in steps:
+            (d / f"x_{k:06d}.vti").write_text("")
+    w = write_pvd(tmp_path / "snapshots_W", dt)
+    v = write_pvd(tmp_path / "snapshots_V", dt, t_intro)
+    times = [[float(e.get("timestep")) for e in ET.parse(p).iter("DataSet")] for p in (w, v)]
+    assert times == [pytest.approx([24 * dt, 48 * dt]), pytest.approx([t_intro + 24 * dt])]
+    assert ET.parse(w).find(".//DataSet").get("file") == "snapshots_W/x_000024.vti"
+
+
+def test_fig6_renders_a_vorticity_surface_off_screen(tmp_path):
+    pytest.importorskip("vtk")
+    import numpy as np
+
+    from components.wake.grid import Grid
+    from components.wake.vtk import write_vti
+    from orchestrator.figures import figure6
+
+    # a vortex ring of radius 1 in the plane z = -0.5: |omega| = 1 inside a tube of radius 0.3
+    g = Grid((-2.0, -2.0, -1.5), 0.2, (20, 20, 10))
+    x, y, z = g.centres()
+    tube = (np.hypot(x, y) - 1.0) ** 2 + (z + 0.5) ** 2 < 0.3 ** 2
+    omega = np.zeros((3, *g.shape))
+    omega[2][tube] = 1.0
+    d = tmp_path / "ring-k" / "snapshots_W"
+    d.mkdir(parents=True)
+    write_vti(d / "wake_000024.vti", g, {"omega": omega})
+    row = {"status": "done", "name": "ring", "key": "k", "graph": "isolated_rotor",
+           "mu": 0.05, "level": ""}
+    out = figure6(tmp_path / "fig6.png", tmp_path, [row], level=0.5)
+    import matplotlib.image
+
+    img = matplotlib.image.imread(out)
+    # the surface is drawn: the picture is not all background (white) and disc (grey)
+    blue = (img[..., 2] > img[..., 0] + 0.2)
+    assert blue.mean() > 0.01
