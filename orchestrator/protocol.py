@@ -10,14 +10,14 @@
    with a warning). It returns a ``Trimmed`` (trim result, time, saved node states) that later
    cases with the same trim system and mu accept instead of trimming again (``trim_key``);
 2. ``Case.introduce``: the vortex node is initialised at the current time with the rotor's probe
-   positions, the controls stay locked, frozen links replay the last trim revolution; nodes that
+   positions, the controls stay locked, replay links replay the last trim revolution; nodes that
    no longer influence the rotor or the vortex (W at level 3) stop;
 3. ``Case.settle``: ``settle_revs`` revolutions;
 4. ``Case.measure``: ``window_revs`` whole revolutions, then the summary (orchestrator/results.py).
 
 ``run_case`` runs one case of a resolved configuration into an output folder and returns its
 ``CaseResult`` (summary row in ``.summary``, trimmed state in ``.trimmed``); ``run_all`` runs
-every case of a run configuration, sharing trims. dt = 2 pi / steps_per_rev, so frozen replays
+every case of a run configuration, sharing trims. dt = 2 pi / steps_per_rev, so replays
 index by step number modulo steps_per_rev.
 """
 
@@ -42,7 +42,7 @@ from orchestrator.runfile import (
     fmu_for,
     node_params,
 )
-from orchestrator.trim import initial_controls, last_rev_means, newton_trim
+from orchestrator.trim import initial_controls, last_rev_means, trim_rotor_node
 
 CONTROLS = ("theta0", "theta1c", "theta1s")
 
@@ -195,8 +195,8 @@ class Case:
         tm = self.cfg.time
         trim_g = self.graph.trim_graph()
         trim_conns = trim_g.resolve()
-        frozen = self.graph.frozen_connections()
-        taps = [c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live") for c in frozen]
+        replayed = self.graph.replay_connections()
+        taps = [c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live") for c in replayed]
         wake_to_rotor = [c for c in trim_conns if c.dst == self.rotor and c.dst_port == "v_wake"]
         taps += [c for c in wake_to_rotor if c not in taps]
         nodes = {n: self.make_node(n, self.snapshot_params(n, out_dir)) for n in trim_g.nodes}
@@ -268,9 +268,11 @@ class Case:
 
     def rotor_trim(self, controls, inflow: np.ndarray | None, t0: float):
         """Trim the rotor alone in the frozen periodic inflow table (steps_per_rev, 3P), row i
-        the v_wake block used for the step from t = i dt (mod one revolution)."""
+        the v_wake block used for the step from t = i dt (mod one revolution): with the rotor
+        library in process or through the master's calls on a fresh rotor node
+        (``RunConfig.rotor_trim``, orchestrator/trim.py)."""
         cfg, spr = self.cfg, self.spr
-        if cfg.components == "real":
+        if self.rotor_trim_path() == "library":
             from components.rotor import PeriodicInflow, trim
 
             ext = None
@@ -280,9 +282,16 @@ class Case:
                        steps_per_rev=spr, tol_ct=0.5 * cfg.targets.tol_ct,
                        tol_beta=0.5 * cfg.targets.tol_beta, initial=controls)
             return (res.theta0, res.theta1c, res.theta1s)
-        x, _, _, _ = newton_trim(self.make_rotor_inprocess, controls, cfg.targets, spr, inflow,
-                                 revs=cfg.time.rotor_trim_revs, t0=t0)
-        return x
+        return trim_rotor_node(self.make_node(self.rotor), cfg.targets, spr, inflow, controls)
+
+    def rotor_trim_path(self) -> str:
+        """"library" or "master" (``RunConfig.rotor_trim`` with "auto" resolved)."""
+        if self.cfg.rotor_trim != "auto":
+            return self.cfg.rotor_trim
+        from components.rotor import RotorComponent
+
+        own = issubclass(self.classes["Rotor"], RotorComponent)
+        return "library" if own and self.cfg.mode == "inprocess" else "master"
 
     def inflow_feedback(self, ct: float) -> float:
         """1 + (sigma a / 4) d lambda / d C_T with lambda from Glauert's momentum theory
@@ -300,7 +309,7 @@ class Case:
 
     def introduce(self, live: _Live, trim: TrimResult) -> _Encounter:
         """Phase 2: stop the nodes that no longer matter, start the vortex at the current time,
-        replay the trim record on frozen links, controls locked at the trim."""
+        replay the trim record on replay links, controls locked at the trim."""
         cfg, spr, tm, nodes, out_dir = self.cfg, self.spr, self.cfg.time, live.nodes, live.out_dir
         controls, tables = trim.controls, trim.inflow_tables
         t_intro = live.master.t
@@ -312,12 +321,12 @@ class Case:
         for n in self.graph.nodes:
             if n in needed and n not in nodes:
                 nodes[n] = self.make_node(n, self.snapshot_params(n, out_dir))
-        # a frozen link replays its trim record, so it outlives the node that recorded it
+        # a replay link replays its trim record, so it outlives the node that recorded it
         enc_conns = [c for c in enc_conns
-                     if c.dst in needed and (c.src in needed or c.mode == "frozen")]
+                     if c.dst in needed and (c.src in needed or c.mode == "replay")]
         replays = {}
         for c in enc_conns:
-            if c.mode == "frozen":
+            if c.mode == "replay":
                 replays[c] = tables[c.__class__(c.src, c.src_port, c.dst, c.dst_port, "live")]
         rec_ports = {self.rotor: Recorder.rotor_ports()}
         if self.vortex:

@@ -1,6 +1,6 @@
 """The Jacobi masters: the FMI master (fmpy FMU2Slave over the project's adapter) gives the same
-numbers as the in-process master, frozen links replay by step number, the protocol is
-deterministic. Plumbing is exercised on the toy components of orchestrator/toys.py (their
+numbers as the in-process master, replay links replay by step number, the protocol is
+deterministic. Plumbing is exercised on the toy components of tests/support/toys.py (their
 physics is not under test)."""
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from support.toys import TOY_KINDS
 
 from components.common import Component, Port, param
 from orchestrator.graph import Connection, load_graph
@@ -17,7 +18,6 @@ from orchestrator.master import FmiNode, InProcessNode, Master, make_component
 from orchestrator.protocol import Case, run_all
 from orchestrator.recording import Recorder
 from orchestrator.runfile import run_config_from_dict
-from orchestrator.toys import TOY_KINDS
 
 SPR = 24
 DT = 2 * np.pi / SPR
@@ -59,7 +59,7 @@ def test_fmi_master_equals_inprocess(level, toy_fmu_dir):
 
 
 def test_protocol_fmi_equals_inprocess(toy_run):
-    """Trim + encounter through Case.run in both modes (level 3 exercises the frozen replay)."""
+    """Trim + encounter through Case.run in both modes (level 3 exercises the replay)."""
     rows = {}
     for mode in ("inprocess", "fmi"):
         doc = copy.deepcopy(toy_run)
@@ -96,10 +96,10 @@ class Echo(Component):
         self.outputs["t_step"][0] = t
 
 
-def test_frozen_replay_indexes_by_step_modulo_revolution():
+def test_replay_indexes_by_step_modulo_revolution():
     spr = 8
     table = np.arange(spr * 2, dtype=float).reshape(spr, 2)
-    c = Connection("trim", "v_probe", "E", "u", "frozen")
+    c = Connection("trim", "v_probe", "E", "u", "replay")
     node = InProcessNode("E", Echo(EchoConfig()))
     m = Master({"E": node}, [c], 2 * np.pi / spr, spr, replays={c: table},
                record_ports={"E": ["y", "t_step"]})
