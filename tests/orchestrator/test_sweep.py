@@ -28,14 +28,17 @@ from orchestrator.sweep import load_scenario, run_sweep, scenario_from_dict, tri
 
 ROOT = Path(__file__).resolve().parents[2]
 ENCOUNTER = [sys.executable, "-m", "orchestrator.cli"]
+#: the toy components (tests/support) importable by the command and its Dask workers
+ENV = os.environ | {"PYTHONPATH": os.pathsep.join(
+    [str(ROOT / "tests")] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
 
 TOY = {
     "description": "toy sweep",
-    "components": "toy",
+    "components": "support.toys",
     "mode": "inprocess",
     "cases": {"levels": [0, 1, 2, 3], "mu": [0.05, 0.3], "senses": ["positive"]},
     "time": {"steps_per_rev": 24, "spinup_revs": 2, "trim_revs": 2, "trim_max_iter": 5,
-             "rotor_trim_revs": 4, "settle_revs": 2, "window_revs": 2},
+             "settle_revs": 2, "window_revs": 2},
     "output": {"plots": False, "progress": False, "history": True},
 }
 
@@ -135,7 +138,7 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     out = tmp_path / "out"
     cmd = ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers", "1",
                        "--no-progress", "--no-report"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 240
@@ -150,11 +153,11 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     n_before = _status(out).count("done")
     assert 1 <= n_before < 8
     dry = subprocess.run(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--dry-run"],
-                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+                         cwd=ROOT, env=ENV, capture_output=True, text=True, check=True).stdout
     assert f"{n_before} done, {8 - n_before} to run" in dry
     before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/status.json")
               if json.loads(p.read_text())["status"] == "done"}
-    rc = subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode
+    rc = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, timeout=300).returncode
     assert rc == 0
     # the finished cases were not recomputed, and nothing half-written is left
     assert all((out / d / "status.json").stat().st_mtime_ns == t for d, t in before.items())
@@ -170,7 +173,7 @@ def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_p
     scen = _write(tmp_path, doc)
     out = tmp_path / "out"
     proc = subprocess.Popen(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers",
-                                         "0", "--no-progress"], cwd=ROOT,
+                                         "0", "--no-progress"], cwd=ROOT, env=ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(out.glob(".progress/*.json")):
