@@ -231,9 +231,12 @@ def redraw_histories(root: Path) -> list[Path]:
     return out
 
 
-def transverse_figure(path: Path, root: Path, rows: list[dict]) -> Path | None:
+def transverse_figure(path: Path, root: Path, rows: list[dict],
+                      axis_x: float | None = None) -> Path | None:
     """The response during the passage of a vortex lying across the flight path: C_T/C_T*
-    and the flapping of every case against revolutions since the vortex was introduced."""
+    and the flapping of every case against revolutions since the vortex was introduced; with
+    ``axis_x`` (where the axis was at the introduction) the times the free stream carries it
+    over the disc's leading edge, the hub and the trailing edge are marked."""
     import json
 
     cases = [r for r in rows if r.get("status") == "done"]
@@ -254,6 +257,14 @@ def transverse_figure(path: Path, root: Path, rows: list[dict]) -> Path | None:
         axes[0].plot(revs[sel], h["CT"][sel] / ct0 - 1, lw=0.8, label=r["name"])
         for ax, k in zip(axes[1:], ("beta0_deg", "beta1c_deg", "beta1s_deg")):
             ax.plot(revs[sel], h[k][sel], lw=0.8)
+    mus = {r["mu"] for r in cases}
+    if axis_x is not None and len(mus) == 1 and min(mus) > 0:
+        mu = mus.pop()
+        for x, ls in ((1.0, "--"), (0.0, "-"), (-1.0, "--")):
+            for ax in axes:
+                ax.axvline((axis_x - x) / (mu * 2 * np.pi), color="0.5", ls=ls, lw=0.7)
+        axes[-1].text((axis_x) / (mu * 2 * np.pi), axes[-1].get_ylim()[0], " over the hub",
+                      fontsize=7, va="bottom")
     axes[0].set_ylabel("C_T / C_T,trim - 1")
     for ax, k in zip(axes[1:], ("β0", "β1c", "β1s")):
         ax.set_ylabel(f"{k} (deg)")

@@ -325,7 +325,7 @@ def summary_markdown(rows: list[dict]) -> str:
 
 
 def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
-                 suffix: str = "") -> list[Path]:
+                 suffix: str = "", introduce: dict | None = None) -> list[Path]:
     """The paper's figures the rows can fill (or those ``wanted`` names), as
     ``fig<N><suffix>.png`` in root."""
     from orchestrator import figures as fg
@@ -351,7 +351,8 @@ def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
     if want("fig6"):
         out.append(fg.figure6(root / f"fig6{suffix}.png", root, rows))
     if want("transverse"):
-        out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root, rows))
+        out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root, rows,
+                                        (introduce or {}).get("axis_x")))
     return [p for p in out if p is not None]
 
 
@@ -369,7 +370,8 @@ def write_report(root: Path) -> list[Path]:
         label = ", ".join(f"{a} = {v}" for a, v in zip(axes, combo))
         suffix = "" if len(combos) == 1 else "_" + "_".join(
             f"{a.split('.')[-1]}{v}" for a, v in zip(axes, combo))
-        figs += draw_figures(root, sub, vortex, run.get("figures"), suffix)
+        figs += draw_figures(root, sub, vortex, run.get("figures"), suffix,
+                             run.get("introduce"))
         for f in evaluate(sub, vortex):
             f["axes"] = label
             findings.append(f)

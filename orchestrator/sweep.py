@@ -8,6 +8,12 @@ with table one of rotor, wake, vortex, build, time, trim::
     "vortex.rc" = [0.3, 0.4484]
     "wake.grid_h" = [0.2, 0.1]
 
+An optional ``[introduce]`` table places the vortex relative to the time it is introduced
+(which depends on how many trim iterations the case needs): ``axis_x = X`` puts a point of the
+vortex axis at x = X when it is introduced (V's own ``axis_x0`` is the position at t = 0, and
+the free stream carries the axis by -mu per unit time), e.g. a vortex across the flight path
+starting 2 R ahead of the hub (scenarios/transverse.toml).
+
 The cases are the product of the axes with the run file's graphs x mu x senses. Every axis
 combination is validated as a whole run file before anything runs (a bad key or value is a
 one-line error, exit 2, nothing written).
@@ -200,6 +206,15 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
         if not isinstance(values, list) or not values:
             raise UsageError(f"{where} [sweep] {name!r} = {values!r}: must be a non-empty list")
         axes[name] = values
+    introduce = data.pop("introduce", {})
+    if not isinstance(introduce, dict) or set(introduce) - {"axis_x"}:
+        raise UsageError(f"{where} [introduce]: only axis_x = <number> is known, got "
+                         f"{introduce!r}")
+    if "axis_x" in introduce:
+        x = introduce["axis_x"]
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not abs(x) < 100:
+            raise UsageError(f"{where} [introduce] axis_x = {x!r}: must be a number in "
+                             f"(-100, 100) R")
     figures = data.pop("figures", None)
     if figures is not None and (not isinstance(figures, list)
                                 or any(f not in FIGURES for f in figures)):
@@ -225,7 +240,7 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
         docs.append(doc)
         combos.append((combo, cfg))
     scen = Scenario(source, data.get("description", ""), docs, axes,
-                    extra={"figures": figures})
+                    extra={"figures": figures, "introduce": introduce})
     version = code_version()
     for di, (combo, cfg) in enumerate(combos):
         for gi, g in enumerate(cfg.graphs):
@@ -243,7 +258,8 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                               "time": dataclasses.asdict(cfg.time),
                               "targets": {"CT": cfg.targets.CT, "tol_ct": cfg.targets.tol_ct,
                                           "tol_beta": float(cfg.targets.tol_beta)},
-                              "snapshots": cfg.output.snapshots, "code": version}
+                              "snapshots": cfg.output.snapshots, "code": version,
+                              "introduce": introduce}
                     resolved = {"graph": g.name, "connections": sorted(str(c) for c in
                                                                        g.resolve()),
                                 "mu": mu, "sense": sense, "params": params, **common}
@@ -384,6 +400,8 @@ def run_group(payload: dict) -> list[dict]:
             return node
 
         case.make_node = tracking_make_node
+        if "axis_x" in payload["introduce"]:
+            _place_vortex(case, payload["introduce"]["axis_x"])
         saved_progress = protocol._Progress
         protocol._Progress = _hooked_progress(hook)
         ident = {"key": spec["key"], "name": spec["name"], "graph": spec["graph"],
@@ -472,7 +490,23 @@ def _watch(node):
 
 def _payload(scen: Scenario, group: list[CaseSpec], root: Path) -> dict:
     return {"root": str(root), "source": scen.source, "docs": scen.docs,
+            "introduce": scen.extra.get("introduce") or {},
             "cases": [dataclasses.asdict(c) for c in group]}
+
+
+def _place_vortex(case, axis_x: float) -> None:
+    """Make ``case.introduce`` start the vortex with its axis through x = axis_x: V's axis_x0
+    is its position at t = 0 and the free stream carries it by -mu t, so axis_x0 = axis_x +
+    mu t_intro, set just before V is built."""
+    introduce = case.introduce
+
+    def placed(live, trim):
+        if case.vortex is not None:
+            case.params[case.vortex] = {**case.params[case.vortex],
+                                        "axis_x0": float(axis_x + case.mu * live.master.t)}
+        return introduce(live, trim)
+
+    case.introduce = placed
 
 
 def fmu_inventory(scen: Scenario) -> list[dict]:
@@ -497,7 +531,7 @@ def write_run_json(scen: Scenario, root: Path) -> None:
         "code_version": code_version(),
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "scenario": scen.source, "description": scen.description, "axes": scen.axes,
-        "figures": scen.extra.get("figures"),
+        "figures": scen.extra.get("figures"), "introduce": scen.extra.get("introduce"),
         "python": sys.version.split()[0], "fmus": fmu_inventory(scen),
         "cases": [{"name": c.name, "key": c.key, "resolved": c.resolved} for c in scen.cases]})
 

@@ -81,6 +81,8 @@ def _write(tmp_path: Path, doc: dict, name="scen.toml") -> Path:
     ({"sweep": {"time.settle_revs": [0]}}, "settle_revs = 0"),
     ({"cases": {"levels": [0], "mu": [0.9], "senses": ["positive"]}}, "mu = 0.9"),
     ({"colour": "red"}, "colour"),
+    ({"introduce": {"axis_y": 1.0}}, "[introduce]"),
+    ({"figures": ["fig9"]}, "fig9"),
 ])
 def test_bad_scenarios_are_one_line_errors_and_write_nothing(tmp_path, capsys, patch, needle):
     doc = copy.deepcopy(TOY) | patch
