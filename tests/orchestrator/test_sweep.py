@@ -336,3 +336,26 @@ def test_fig6_renders_a_vorticity_surface_off_screen(tmp_path):
     # the surface is drawn: the picture is not all background (white) and disc (grey)
     blue = (img[..., 2] > img[..., 0] + 0.2)
     assert blue.mean() > 0.01
+
+
+def test_a_sweep_runs_on_an_existing_cluster_given_by_its_address(tmp_path):
+    # the same cases on a cluster the user started (here a LocalCluster of one worker), with
+    # the summary of the in-process run
+    from dask.distributed import LocalCluster
+
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2, 3]
+    doc["cases"]["mu"] = [0.1]
+    scen = _write(tmp_path, doc)
+    ref = tmp_path / "ref"
+    run_sweep(load_scenario(scen), ref, workers=0, progress=False, echo=lambda *_: None)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "out"
+        rows, stopped = run_sweep(load_scenario(scen), out, scheduler=cluster.scheduler_address,
+                                  progress=False, echo=lambda *_: None)
+    assert stopped is None and [r["status"] for r in rows] == ["done", "done"]
+    assert _summary(out / "summary.csv") == _summary(ref / "summary.csv")
+    run = json.loads((out / "run.json").read_text())
+    assert {"package_version", "git_commit", "code_version", "date", "fmus"} <= set(run)
+    assert [c["key"] for c in run["cases"]] == [r["key"] for r in rows]
