@@ -309,8 +309,8 @@ class StepHook:
 
     def update(self, n: int = 1) -> None:
         self.steps += n
+        # a stat a step (microseconds, against milliseconds for the step itself)
         if _STOP["signal"] is not None or (self.stop_file is not None
-                                           and self.steps % 4 == 0
                                            and self.stop_file.exists()):
             raise Interrupted(f"stop requested after step {self.steps}")
         if self.steps % self.spr == 0:
@@ -408,6 +408,8 @@ def run_group(payload: dict) -> list[dict]:
                  "level": spec["level"], "mu": spec["mu"], "sense": spec["sense"],
                  **{k: v for k, v in spec["axes"].items()}}
         t0 = time.perf_counter()
+        dt = 2 * np.pi / cfg.time.steps_per_rev
+        t_start = trimmed.t if trimmed is not None else 0.0   # a resumed case starts there
         try:
             res = case.run(staging, trimmed=trimmed)
             if trimmed is None:
@@ -426,8 +428,7 @@ def run_group(payload: dict) -> list[dict]:
                 trim_nodes = set(g.trim_graph().nodes)
                 for d in staging.glob("snapshots_*"):
                     if d.is_dir():
-                        write_pvd(d, 2 * np.pi / cfg.time.steps_per_rev,
-                                  0.0 if d.name[10:] in trim_nodes else res.t_intro)
+                        write_pvd(d, dt, 0.0 if d.name[10:] in trim_nodes else res.t_intro)
             if cfg.output.plots:
                 from orchestrator.figures import plot_case_history
 
@@ -436,13 +437,15 @@ def run_group(payload: dict) -> list[dict]:
             status = {"status": "done", "summary": row}
         except Interrupted as exc:
             status = {"status": "incomplete", "reason": str(exc), **ident,
-                      "t_reached": hook.steps * 2 * np.pi / cfg.time.steps_per_rev}
+                      "t_reached": t_start + hook.steps * dt}
         except Exception as exc:  # noqa: BLE001 - every failure becomes a failure row
-            fail = failure_row(exc, hook.steps * 2 * np.pi / cfg.time.steps_per_rev)
+            fail = failure_row(exc, t_start + hook.steps * dt)
             status = {"status": "failed", **ident, **fail,
                       "summary": {**ident, "status": "failed", **fail}}
         finally:
             protocol._Progress = saved_progress
+            if trimmed is None:   # a case that failed after its trim still shares it
+                trimmed = getattr(case, "trimmed", None)
             for node in created:
                 node.terminate()
             clear_extracted()
