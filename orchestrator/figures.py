@@ -141,7 +141,8 @@ def figure_response(path: Path, rows: list[dict], levels: tuple[int, ...], title
 def figure2(path: Path, rows: list[dict]) -> Path | None:
     """beta1c and beta1s of the trimmed isolated rotor (cyclic held fixed) against mu, one
     line per graph (wake model)."""
-    rs = [r for r in rows if r.get("status") == "done" and "trim_beta1c_deg" in r]
+    rs = [r for r in rows if r.get("status") == "done" and "trim_beta1c_deg" in r
+          and r.get("graph", "").startswith("isolated")]
     if not rs:
         return None
     plt = _plt()

@@ -243,9 +243,11 @@ def finding7(rows, vortex):
     crit = ("the wake graph's |beta1s| has an interior maximum at 0 < mu < 0.15 and the "
             "uniform-inflow graph's has none there. Needs a Fig. 2 sweep (scenarios/fig2.toml) "
             "in this folder.")
-    rs = [r for r in rows if r.get("status") == "done" and "trim_beta1s_deg" in r]
+    rs = [r for r in rows if r.get("status") == "done" and "trim_beta1s_deg" in r
+          and r.get("graph", "").startswith("isolated")]
     if not rs:
-        return paper, crit, ["this folder holds no Fig. 2 results"], UNRESOLVED
+        return paper, crit, ["this folder holds no Fig. 2 results (isolated-rotor graphs)"], \
+            UNRESOLVED
     found, peaks = [], {}
     for g in sorted({r["graph"] for r in rs}):
         gr = sorted((r for r in rs if r["graph"] == g), key=lambda r: r["mu"])

@@ -414,7 +414,11 @@ def run_group(payload: dict) -> list[dict]:
             res = case.run(staging, trimmed=trimmed)
             if trimmed is None:
                 trimmed = res.trimmed
-            row = {**res.summary, **ident, "status": "done"}
+            # the trimmed flapping itself (Fig. 2 plots it for a rotor trimmed with its cyclic
+            # held), beside the responses relative to it
+            row = {**res.summary, **ident, "status": "done",
+                   **{f"trim_{b}_deg": float(np.degrees(getattr(res.trim, b)))
+                      for b in ("beta0", "beta1c", "beta1s")}}
             if cfg.output.history:
                 res.recorder.write_csv(staging / "history.csv")
             meta = dict(res.meta)
@@ -560,9 +564,9 @@ def write_summaries(scen: Scenario, root: Path, rows: list[dict]) -> None:
 
     from orchestrator.results import SUMMARY_COLUMNS
 
-    cols = ["name", "key", "status"] + list(scen.axes) + [
-        c for c in SUMMARY_COLUMNS if c not in ("name",)] + ["component", "t_fail",
-                                                             "quantity", "error"]
+    cols = (["name", "key", "status"] + list(scen.axes) + SUMMARY_COLUMNS
+            + ["trim_beta0_deg", "trim_beta1c_deg", "trim_beta1s_deg",
+               "component", "t_fail", "quantity", "error"])
     with atomic_path(root / "summary.csv") as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
