@@ -686,7 +686,8 @@ def _report(st: dict, echo, bar) -> None:
 
 
 def _start_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded processes. The workers ignore SIGINT and
+    """A LocalCluster of ``workers`` single-threaded processes (its HTTP server on a free port,
+    so that several sweeps can run side by side). The workers ignore SIGINT and
     SIGTERM (the dispositions are inherited), so a Ctrl-C reaches only this process, which then
     asks the running cases to stop after their current step."""
     from dask.distributed import Client, LocalCluster
@@ -694,7 +695,7 @@ def _start_cluster(workers: int):
     old = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNAL_EXIT}
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=":0", silence_logs=40)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
@@ -720,14 +721,27 @@ def _run_dask(scen, todo, root, workers, scheduler, echo, bar) -> None:
                                  key=f"group-{g[0].trim_key}-{os.getpid()}") for g in order]
         pending = set(futures)
         asked_stop = False
+        t_start = time.time()
+        waiting = [c for g in order for c in g if not store.is_done(c.name, c.key)]
+
+        def report_committed():
+            # cases are reported as they are committed, not when their whole group ends
+            for c in list(waiting):
+                f = store.folder(c.name, c.key) / "status.json"
+                if f.exists() and f.stat().st_mtime >= t_start - 1:
+                    st = read_json(f)
+                    if st:
+                        _report(st, echo, bar)
+                        waiting.remove(c)
+
         while pending:
             time.sleep(0.5)
+            report_committed()
             done = {f for f in pending if f.done()}
             pending -= done
             for f in done:
                 try:
-                    for st in f.result():
-                        _report(st, echo, bar)
+                    f.result()
                 except Exception as exc:  # noqa: BLE001 - a lost worker fails one group only
                     echo(f"  a task failed outside its cases: {type(exc).__name__}: {exc}")
             if _STOP["signal"] is not None and not asked_stop:
@@ -735,6 +749,7 @@ def _run_dask(scen, todo, root, workers, scheduler, echo, bar) -> None:
                 asked_stop = True
             if bar is not None:
                 bar.set_postfix_str(_progress_text(store, scen)[:120], refresh=True)
+        report_committed()
     finally:
         client.close()
         if cluster is not None:
