@@ -42,6 +42,7 @@ import datetime
 import hashlib
 import itertools
 import json
+import logging
 import os
 import re
 import signal
@@ -689,13 +690,15 @@ def _start_cluster(workers: int):
     """A LocalCluster of ``workers`` single-threaded processes (its HTTP server on a free port,
     so that several sweeps can run side by side). The workers ignore SIGINT and
     SIGTERM (the dispositions are inherited), so a Ctrl-C reaches only this process, which then
-    asks the running cases to stop after their current step."""
+    asks the running cases to stop after their current step. Dask's own logging is silenced
+    below CRITICAL: a case's errors reach the summary as failure rows, and the heartbeats that
+    race the shutdown would otherwise print tracebacks that are no error of the sweep."""
     from dask.distributed import Client, LocalCluster
 
     old = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNAL_EXIT}
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=40)
+                               dashboard_address=":0", silence_logs=logging.CRITICAL)
     finally:
         for s, h in old.items():
             signal.signal(s, h)
