@@ -184,11 +184,11 @@ def _resolve_graph_refs(doc: dict, base_dir: Path | None) -> None:
 
 def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | None = None,
                        mode: str | None = None) -> Scenario:
+    from components.common.component import config_fields
     from orchestrator.protocol import case_dir_name
     from orchestrator.runfile import (
         RunConfigError,
         component_classes,
-        config_fields,
         node_params,
         run_config_from_dict,
     )
@@ -252,7 +252,7 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                     # every field, defaults included: a default that changes changes the key
                     classes = component_classes(cfg.components)
                     params = {n: {k: f.default for k, f in
-                                  config_fields(classes[node.kind]).items()}
+                                  config_fields(classes[node.kind].Config).items()}
                               | node_params(cfg, g, n, mu, sense)
                               for n, node in g.nodes.items()}
                     common = {"mode": cfg.mode, "components": cfg.components,
@@ -784,53 +784,45 @@ def register(subparsers) -> None:
 
 
 def cli_sweep(args) -> int:
+    from orchestrator.console import check_out_dir, say, verbosity
+    from orchestrator.results import format_summary_table
+
     if args.workers < 0:
         raise UsageError(f"--workers {args.workers}: must be >= 0")
-    scen = load_scenario(args.scenario, args.mode)
     root = Path(args.out or f"results/{Path(args.scenario).stem}")
+    if not args.dry_run:
+        check_out_dir(root)
+    scen = load_scenario(args.scenario, args.mode)
     if args.dry_run:
         for line in dry_run_lines(scen, root):
             print(line)
         return 0
-    _check_writable(root)
     t0 = time.perf_counter()
-    print(f"encounter sweep: {scen.description or scen.source}: {len(scen.cases)} cases, "
-          f"{'in process' if args.workers == 0 else args.scheduler or f'{args.workers} workers'}"
-          f", output {root}")
+    say(f"encounter sweep: {scen.description or scen.source}: {len(scen.cases)} cases, "
+        f"{'in process' if args.workers == 0 else args.scheduler or f'{args.workers} workers'}"
+        f", output {root}")
     rows, stopped = run_sweep(scen, root, args.workers, args.scheduler,
-                              progress=not args.no_progress)
-    from orchestrator.results import format_summary_table
-
+                              progress=not args.no_progress and verbosity() >= 1, echo=say)
     done = [r for r in rows if r.get("status") == "done"]
     if done:
-        print(format_summary_table(done))
+        say(format_summary_table(done))
     for r in rows:
         if r.get("status") == "failed":
-            print(f"FAILED {r['name']}: {r.get('component')} t={r.get('t_fail')}: "
-                  f"{r.get('error')}")
+            say(f"FAILED {r['name']}: {r.get('component')} t={r.get('t_fail')}: "
+                f"{r.get('error')}", level=0)
     if not args.no_report and stopped is None:
         from orchestrator.report import write_report
 
         write_report(root)
     n_fail = sum(r.get("status") == "failed" for r in rows)
-    print(f"wall time {time.perf_counter() - t0:.0f} s; {len(done)} done, {n_fail} failed, "
-          f"{len(rows) - len(done) - n_fail} not done; {root}/summary.csv"
-          + ("" if args.no_report or stopped else f", {root}/REPORT.md"))
+    say(f"wall time {time.perf_counter() - t0:.0f} s; {len(done)} done, {n_fail} failed, "
+        f"{len(rows) - len(done) - n_fail} not done; {root}/summary.csv"
+        + ("" if args.no_report or stopped else f", {root}/REPORT.md"), level=0)
     if stopped is not None:
         print(f"encounter sweep: stopped by {signal.Signals(stopped).name}; run the same "
               f"command again to resume", file=sys.stderr)
         return SIGNAL_EXIT[stopped]
     return 0
-
-
-def _check_writable(root: Path) -> None:
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-        probe = root / f".tmp-probe-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"--out {str(root)!r}: not writable ({exc.strerror})") from exc
 
 
 def cli_plot(args) -> int:
