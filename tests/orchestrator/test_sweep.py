@@ -132,6 +132,7 @@ def _status(out: Path) -> list[str]:
 
 def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [0, 1]      # 4 cases in 2 trim groups
     doc["time"]["settle_revs"] = 6
     scen = _write(tmp_path, doc)
     ref = tmp_path / "ref"
@@ -145,7 +146,7 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline and proc.poll() is None:
-            if 1 <= _status(out).count("done") < 8:
+            if 1 <= _status(out).count("done") < 4:
                 break
             time.sleep(0.2)
         assert proc.poll() is None, "the sweep ended before it could be killed"
@@ -153,10 +154,10 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)   # the client and its Dask workers
         proc.wait()
     n_before = _status(out).count("done")
-    assert 1 <= n_before < 8
+    assert 1 <= n_before < 4
     dry = subprocess.run(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--dry-run"],
                          cwd=ROOT, env=ENV, capture_output=True, text=True, check=True).stdout
-    assert f"{n_before} done, {8 - n_before} to run" in dry
+    assert f"{n_before} done, {4 - n_before} to run" in dry
     before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/status.json")
               if json.loads(p.read_text())["status"] == "done"}
     rc = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, timeout=300).returncode
@@ -165,7 +166,7 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     assert all((out / d / "status.json").stat().st_mtime_ns == t for d, t in before.items())
     assert not list(out.glob(".tmp-*"))
     assert _summary(out / "summary.csv") == _summary(ref / "summary.csv")
-    assert sorted(_status(out)) == ["done"] * 8
+    assert sorted(_status(out)) == ["done"] * 4
 
 
 def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_path):
