@@ -1,0 +1,195 @@
+"""Cost of the vorticity-transport kernels and of the velocity solve against this machine's own
+limits, measured on the same arrays in the same run.
+
+- Each transport kernel (one WAF sweep along x, y and z, the stretching rate, one Heun
+  stretching step, one Strang advection step) is timed against a *fused pass*: one numba loop
+  that reads and writes the same arrays once (``q += a v``; for the stretching ``out = q + a v``),
+  serial against serial and threaded against threaded. The grids fit in the caches of this
+  machine, so the bound is that pass, not a DRAM copy bandwidth.
+- The velocity solve is timed against the bare FFT of the same grid: a forward and an inverse
+  3-D real transform of the three components on the grid's own shape, same threads.
+- Measurements alternate (kernel, reference, kernel, reference, ...) and the ratio quoted is the
+  median of the pairwise ratios, so a neighbour's load that comes and goes cancels. Serial rows
+  are timed in the thread's CPU time (a shared machine deschedules a process for milliseconds,
+  which a wall clock would count), threaded rows and the FFTs in wall time.
+
+    .venv/bin/python bench/bench_kernels.py [--smoke] [--repeat 15] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numba
+import numpy as np
+import scipy.fft as sfft
+from numba import njit, prange
+
+from components.wake.grid import Grid
+from components.wake.transport import VorticityTransport
+from components.wake.velocity import FreeSpaceVelocity
+
+#: the component's default grids: W (components/wake/component.py) and V (components/vortex)
+GRIDS = {"W default": (45, 32, 35), "V default": (70, 22, 24), "64^3": (64, 64, 64)}
+SMOKE_GRIDS = {"smoke": (12, 10, 9)}
+
+
+@njit(cache=True)
+def fused_inplace(q, v, a):
+    """q[c] += a v: reads q and one velocity component, writes q (a sweep's traffic)."""
+    n0, n1, n2 = v.shape
+    for c in range(3):
+        for i in range(n0):
+            for j in range(n1):
+                for k in range(n2):
+                    q[c, i, j, k] += a * v[i, j, k]
+
+
+@njit(cache=True, parallel=True)
+def fused_inplace_par(q, v, a):
+    n0, n1, n2 = v.shape
+    for i in prange(n0):
+        for c in range(3):
+            for j in range(n1):
+                for k in range(n2):
+                    q[c, i, j, k] += a * v[i, j, k]
+
+
+@njit(cache=True)
+def fused_out(q, v, a, out):
+    """out = q + a v over (3, n) arrays: reads q and v, writes out (the stretching's traffic)."""
+    fq, fv, fo = q.reshape(-1), v.reshape(-1), out.reshape(-1)
+    for m in range(fo.size):
+        fo[m] = fq[m] + a * fv[m]
+
+
+@njit(cache=True, parallel=True)
+def fused_out_par(q, v, a, out):
+    fq, fv, fo = q.reshape(-1), v.reshape(-1), out.reshape(-1)
+    for m in prange(fo.size):
+        fo[m] = fq[m] + a * fv[m]
+
+
+def paired(fa, fb, repeat: int, clock=time.perf_counter) -> tuple[float, float, float]:
+    """Median time of fa, of fb, and median of the pairwise ratios fa/fb (A B A B ...)."""
+    fa()
+    fb()
+    ta, tb = [], []
+    for _ in range(repeat):
+        t = clock()
+        fa()
+        ta.append(clock() - t)
+        t = clock()
+        fb()
+        tb.append(clock() - t)
+    ta, tb = np.maximum(np.asarray(ta), 1e-9), np.maximum(np.asarray(tb), 1e-9)
+    return float(np.median(ta)), float(np.median(tb)), float(np.median(ta / tb))
+
+
+def smooth_field(grid: Grid, rng) -> tuple[np.ndarray, np.ndarray]:
+    """A vortex-ring-like omega with noise, and a velocity with a free stream, so the limiter
+    branches and both flow directions occur."""
+    x, y, z = grid.centres()
+    r = np.sqrt(x * x + y * y) + 1e-12
+    e = np.exp(-((r - 0.5 * np.max(np.abs(x))) ** 2 + z * z) / 0.05)
+    omega = np.stack([-y / r * e, x / r * e, 0 * e]) + 1e-3 * rng.standard_normal((3, *grid.shape))
+    vel = 0.1 * rng.standard_normal((3, *grid.shape))
+    vel[0] -= 0.1
+    return np.ascontiguousarray(omega), np.ascontiguousarray(vel)
+
+
+def transport_rows(name, grid, omega, vel, parallel: bool, repeat: int) -> list[dict]:
+    tr = VorticityTransport(grid, "superbee", 0.5, "zero", parallel=parallel,
+                            stretching="gradient")
+    dt = 1e-9 * tr.max_stable_dt(vel)  # the field barely changes over the repeats
+    q = omega.copy()
+    out = np.empty_like(q)
+    f_in = fused_inplace_par if parallel else fused_inplace
+    f_out = fused_out_par if parallel else fused_out
+    kernels = {f"sweep {'xyz'[a]}": (lambda a=a: tr._sweep(q, vel, a, dt),
+                                     lambda a=a: f_in(q, vel[a], 1e-30))
+               for a in range(3)}
+    kernels["stretch rate"] = (lambda: tr.stretch_rate(q, vel, out),
+                               lambda: f_out(q, vel, 1e-30, out))
+    # composite steps against as many fused passes as they make kernel calls
+    kernels["stretch step (Heun), /5"] = (lambda: tr._stretch_once(q, vel, dt),
+                                          lambda: [f_out(q, vel, 1e-30, out) for _ in range(5)])
+    kernels["advect step (5 sweeps), /5"] = (lambda: tr._advect_once(q, vel, dt),
+                                             lambda: [f_in(q, vel[0], 1e-30) for _ in range(5)])
+    clock = time.perf_counter if parallel else time.thread_time
+    rows = []
+    for kname, (fk, ff) in kernels.items():
+        tk, tf, ratio = paired(fk, ff, repeat, clock)
+        rows.append({"grid": name, "shape": list(grid.shape), "kernel": kname,
+                     "threads": numba.get_num_threads() if parallel else 1,
+                     "clock": "wall" if parallel else "thread CPU",
+                     "time_ms": 1e3 * tk, "fused_pass_ms": 1e3 * tf,
+                     "fused_passes": ratio, "Mcell_updates_per_s": grid.n_cells / tk / 1e6})
+    return rows
+
+
+def bench_transport(name, shape, repeat) -> list[dict]:
+    grid = Grid(tuple(-0.05 * np.asarray(shape)), 0.1, shape)
+    omega, vel = smooth_field(grid, np.random.default_rng(1))
+    return [r for parallel in (False, True)
+            for r in transport_rows(name, grid, omega, vel, parallel, repeat)]
+
+
+def bench_velocity(name, shape, repeat, workers) -> dict:
+    grid = Grid(tuple(-0.05 * np.asarray(shape)), 0.1, shape)
+    omega, _ = smooth_field(grid, np.random.default_rng(2))
+    solver = FreeSpaceVelocity(grid, workers=workers)
+    out = np.empty_like(omega)
+
+    def bare():
+        sfft.irfftn(sfft.rfftn(omega, axes=(1, 2, 3), workers=workers), s=shape,
+                    axes=(1, 2, 3), workers=workers)
+
+    clock = time.thread_time if workers == 1 else time.perf_counter
+    ts, tb, ratio = paired(lambda: solver.velocity(omega, out=out), bare, repeat, clock)
+    return {"grid": name, "shape": list(shape), "solver": type(solver).__name__,
+            "fft_box": list(solver.fft_shape), "workers": workers,
+            "clock": "thread CPU" if workers == 1 else "wall", "solve_ms": 1e3 * ts,
+            "bare_fft_ms": 1e3 * tb, "bare_ffts": ratio,
+            "Mcells_per_s": grid.n_cells / ts / 1e6}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="tiny grid, few repeats (CI)")
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--json", default=None, help="also write the rows to this file")
+    args = ap.parse_args(argv)
+    grids = SMOKE_GRIDS if args.smoke else GRIDS
+    repeat = 2 if args.smoke else args.repeat
+    transport, velocity = [], []
+    print(f"numba threads {numba.get_num_threads()}, layer "
+          f"{numba.config.THREADING_LAYER}; ratios are medians of A B A B pairs")
+    print(f"{'grid':>10} {'kernel':>27} {'thr':>3} {'ms':>8} {'fused ms':>8} "
+          f"{'passes':>7} {'Mcell/s':>8}")
+    for name, shape in grids.items():
+        for r in bench_transport(name, shape, repeat):
+            transport.append(r)
+            print(f"{r['grid']:>10} {r['kernel']:>27} {r['threads']:>3} {r['time_ms']:8.3f} "
+                  f"{r['fused_pass_ms']:8.3f} {r['fused_passes']:7.1f} "
+                  f"{r['Mcell_updates_per_s']:8.1f}")
+    print(f"\n{'grid':>10} {'solver':>20} {'FFT box':>14} {'wk':>2} {'solve ms':>9} "
+          f"{'bare FFT ms':>11} {'x bare':>6}")
+    for name, shape in grids.items():
+        for workers in (1, 2):
+            r = bench_velocity(name, shape, repeat, workers)
+            velocity.append(r)
+            print(f"{r['grid']:>10} {r['solver']:>20} {'x'.join(map(str, r['fft_box'])):>14} "
+                  f"{workers:>2} {r['solve_ms']:9.2f} {r['bare_fft_ms']:11.2f} "
+                  f"{r['bare_ffts']:6.1f}")
+    res = {"transport": transport, "velocity": velocity}
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(res, f, indent=1)
+    return res
+
+
+if __name__ == "__main__":
+    main()
