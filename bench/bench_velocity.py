@@ -1,4 +1,4 @@
-"""Benchmark of the free-space velocity solve (components/wake/velocity.py).
+"""Benchmark of the free-space velocity solve (components/vtm/velocity.py).
 
 Prints, for grids of about 0.25 M and 1 M cells: the FFT box, the setup time (kernel spectrum),
 the median wall time of one velocity solve (and its CPU time over all threads: on a machine
@@ -18,8 +18,8 @@ import time
 import numpy as np
 from machine import memory_bandwidth  # bench/machine.py, beside this script
 
-from components.wake.grid import Grid
-from components.wake.velocity import FreeSpaceVelocity
+from components.vtm.grid import Grid
+from components.vtm.velocity import FreeSpaceVelocity
 
 
 def ring_vorticity(grid: Grid) -> np.ndarray:

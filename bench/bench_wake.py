@@ -14,10 +14,10 @@ import time
 import numpy as np
 from machine import memory_bandwidth  # bench/machine.py, beside this script
 
-from components.wake.grid import Grid
-from components.wake.source import BladeSource
-from components.wake.transport import VorticityTransport
-from components.wake.velocity import FreeSpaceVelocity
+from components.vtm.deposition import BladeSource
+from components.vtm.grid import Grid
+from components.vtm.transport import VorticityTransport
+from components.vtm.velocity import FreeSpaceVelocity
 
 # Bytes moved per cell update, estimated from the kernels' passes over float64 (3, n) arrays
 # (each pass reads or writes 24 bytes per cell per 3-vector):

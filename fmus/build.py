@@ -65,8 +65,8 @@ def component_class(name: str):
 #: source folders each FMU executes (besides fmus/ and components/common/), for the cache key
 SOURCES: dict[str, tuple[str, ...]] = {
     "Rotor": ("components/rotor",),
-    "Wake": ("components/wake",),
-    "Vortex": ("components/vortex", "components/wake"),  # V reuses W's solvers
+    "Wake": ("components/wake", "components/vtm"),
+    "Vortex": ("components/vortex", "components/vtm"),
     "Probe": (),
 }
 

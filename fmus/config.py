@@ -9,7 +9,7 @@ agree on the exchange lattice.
 The default exchange lattice covers the wake's default grid (x in [-3, 1.5], y in [-1.6, 1.6],
 z in [-2.5, 1], in units of R) with nodes every 0.25 R (node (i, j, k) at origin + spacing *
 (i, j, k), DESIGN.md §4): x in [-3, 1.5] (19 nodes), y in [-1.6, 1.65] (14), z in [-2.5, 1]
-(15): the defaults of components.wake.grid.ExchangeLatticeConfig, which W's and V's Configs
+(15): the defaults of components.vtm.grid.ExchangeLatticeConfig, which W's and V's Configs
 inherit.
 
 Derived key: ``n_probes`` (V's probe count P = n_blades * n_stations) is computed by
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from components.wake.grid import ExchangeLatticeConfig
+from components.vtm.grid import ExchangeLatticeConfig
 
 #: the exchange lattice shared by W and V: the defaults of its one declaration
 DEFAULT_LATTICE = {f.name: f.default for f in dataclasses.fields(ExchangeLatticeConfig)}

@@ -38,8 +38,8 @@ import numpy as np
 from components.common import Component, ComponentError, Port, param
 from components.vortex import profiles
 from components.vortex.perturbation import PerturbationSolver, core_centre, unit
-from components.wake.grid import ExchangeLatticeConfig, Grid
-from components.wake.transport import LIMITERS
+from components.vtm.grid import ExchangeLatticeConfig, Grid
+from components.vtm.transport import LIMITERS
 
 SENSES = {"positive": 1, "negative": -1}
 REFERENCE_MOTIONS = ("ends", "fixed")
@@ -78,7 +78,7 @@ class VortexConfig(ExchangeLatticeConfig):
     grid_nx: int = param(70, "1", "V's grid: cells along x")
     grid_ny: int = param(22, "1", "V's grid: cells along y")
     grid_nz: int = param(24, "1", "V's grid: cells along z")
-    limiter: str = param("superbee", "1", "WAF flux limiter (components.wake.transport)",
+    limiter: str = param("superbee", "1", "WAF flux limiter (components.vtm.transport)",
                          choices=tuple(LIMITERS))
     cfl: float = param(0.8, "1", "largest Courant number of a transport sub-step, (0, 1]")
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
@@ -213,8 +213,8 @@ class VortexComponent(Component):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _build_solver(self) -> PerturbationSolver:
-        from components.wake.transport import VorticityTransport
-        from components.wake.velocity import FreeSpaceVelocity
+        from components.vtm.transport import VorticityTransport
+        from components.vtm.velocity import FreeSpaceVelocity
 
         # zero inflow ghosts for delta: the total vorticity entering is omega0 (undisturbed)
         transport = VorticityTransport(self.grid, self.config.limiter, self.config.cfl,
@@ -305,7 +305,7 @@ class VortexComponent(Component):
         v_ext = self.inputs["v_ext"]
         if not np.any(v_ext):
             return None
-        from components.wake.fields import lattice_to_grid
+        from components.vtm.lattice_transfer import lattice_to_grid
 
         return lattice_to_grid(v_ext.reshape(-1, 3), self.lattice, self.grid)
 
@@ -317,7 +317,7 @@ class VortexComponent(Component):
         v = self.undisturbed_velocity(pts, self.t)
         if self.config.frozen or self.delta is None or not np.any(self.delta):
             return v
-        from components.wake.fields import velocity_at
+        from components.vtm.biot_savart import velocity_at
 
         if self._v_delta is None:
             self._v_delta = self.solver.perturbation_velocity(self.delta)
@@ -389,7 +389,7 @@ class VortexComponent(Component):
 
     def snapshot(self, path) -> str:
         """Write omega_V = omega0 + delta, delta and v(omega_V) on V's grid as a VTK image."""
-        from components.wake.vtk import write_vti
+        from components.vtm.vtk import write_vti
 
         pts = np.moveaxis(self.grid.centres(), 0, -1).reshape(-1, 3)
         p = self.axis_point(self.t)

@@ -149,12 +149,12 @@ class PerturbationSolver:
     """Evolves delta = omega_V - omega0 on V's grid by Eq. (P), reusing W's transport and
     free-space velocity solver.
 
-    grid: components.wake.grid.Grid (V's own, coarser, configuration)
+    grid: components.vtm.grid.Grid (V's own, coarser, configuration)
     profile: a components.vortex.profiles profile (rc, vc, vorticity(r), ...)
     sense: +1 (positive) or -1 (negative); vorticity vector is -sense * axis
-    transport: components.wake.transport.VorticityTransport on the same grid, built with a zero
+    transport: components.vtm.transport.VorticityTransport on the same grid, built with a zero
         ghost provider (the vortex enters undisturbed)
-    velocity_solver: components.wake.velocity.FreeSpaceVelocity on the same grid
+    velocity_solver: components.vtm.velocity.FreeSpaceVelocity on the same grid
     """
 
     def __init__(self, grid, profile, sense: int, axis: np.ndarray, transport, velocity_solver,

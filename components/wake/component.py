@@ -3,13 +3,13 @@
     d omega_W/dt + v . grad omega_W - omega_W . grad v = S,    v = -mu x + v(omega_W) [+ v_ext]
 
 - omega_W: cell-averaged vorticity on a uniform Cartesian grid in the hub frame
-  (components/wake/grid.py), zero initially.
-- S: trailed and shed vorticity of the blades (components/wake/source.py), from A's lifting-line
+  (components/vtm/grid.py), zero initially.
+- S: trailed and shed vorticity of the blades (components/vtm/deposition.py), from A's lifting-line
   nodes at t and t + dt and bound circulation at t (ports ll_x0, ll_x1, ll_gamma).
-- v(omega_W): free-space Biot-Savart velocity (components/wake/velocity.py).
+- v(omega_W): free-space Biot-Savart velocity (components/vtm/velocity.py).
 - v_ext: the external velocity on the exchange lattice (V's v_lattice), trilinearly spread to the
   grid, added to the convecting velocity only when ``convect_by_external`` (levels 0 and 1).
-- Transport: WAF advection + stretching (components/wake/transport.py), zero vorticity entering
+- Transport: WAF advection + stretching (components/vtm/transport.py), zero vorticity entering
   through inflow faces, zero-gradient outflow (vorticity leaves the grid).
 
 One communication step [t, t + dt] (do_step):
@@ -23,7 +23,7 @@ One communication step [t, t + dt] (do_step):
    the part [s0, s1] of every node's path (and, in the first sub-step, the shed vorticity at
    x0). Deposited vorticity starts moving one sub-step late; the position error is at most
    cfl h, below the 2-4 cell width of the deposit. The deposit is discretely solenoidal (see
-   components/wake/source.py) with deposit_kernel="solenoidal", which the transport's
+   components/vtm/deposition.py) with deposit_kernel="solenoidal", which the transport's
    conservative stretching needs; the default is CIC with the gradient stretching (narrower,
    see docs/wake.md "Forward flight"). Every project_interval of time omega is replaced by
    curl v(omega) (discretely solenoidal).
@@ -38,7 +38,7 @@ outputs describe t_(n+1): v(omega_W(t_(n+1))) at A's t_(n+1) positions, so that 
 t_(n+1), uses wake velocities at its own t_(n+1) positions.
 
 The bound vortex is not in the grid, and A must not add an inflow model of its own when coupled
-to W (see components/wake/source.py on double counting).
+to W (see components/vtm/deposition.py on double counting).
 """
 
 from __future__ import annotations
@@ -49,13 +49,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from components.common.component import Component, ComponentError, Port, param
-from components.wake import fields
-from components.wake.grid import ExchangeLatticeConfig, Grid
-from components.wake.source import KERNELS, BladeSource
-from components.wake.transport import LIMITERS, VorticityTransport
-from components.wake.velocity import FreeSpaceVelocity
+from components.vtm.biot_savart import velocity_at
+from components.vtm.deposition import KERNELS, BladeSource
+from components.vtm.grid import ExchangeLatticeConfig, Grid
+from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
+from components.vtm.transport import LIMITERS, VorticityTransport
+from components.vtm.velocity import FreeSpaceVelocity
 
-#: stretching forms of the transport (components/wake/transport.py)
+#: stretching forms of the transport (components/vtm/transport.py)
 STRETCHING = ("gradient", "conservative")
 
 #: the rotor disc W must contain: hub at the origin, radius 1 (lengths by R), in the plane z = 0
@@ -96,7 +97,7 @@ class WakeConfig(ExchangeLatticeConfig):
     max_substeps: int = param(64, "1", "most CFL sub-steps allowed in one communication step")
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
     deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
-                                "(see components/wake/source.py)", choices=KERNELS)
+                                "(see components/vtm/deposition.py)", choices=KERNELS)
 
 
 class WakeComponent(Component):
@@ -233,13 +234,12 @@ class WakeComponent(Component):
 
     def induced_velocity(self, points: np.ndarray) -> np.ndarray:
         """v(omega_W) interpolated at points (n, 3) -> (n, 3)."""
-        return fields.velocity_at(self.velocity_field, self.omega, self.grid,
-                                  np.asarray(points, dtype=float).reshape(-1, 3))
+        return velocity_at(self.velocity_field, self.omega, self.grid,
+                           np.asarray(points, dtype=float).reshape(-1, 3))
 
     def external_velocity_field(self) -> np.ndarray:
         """v_ext spread from the lattice to the grid (3, nx, ny, nz)."""
-        return fields.lattice_to_grid(self.inputs["v_ext"].reshape(-1, 3), self.lattice,
-                                      self.grid)
+        return lattice_to_grid(self.inputs["v_ext"].reshape(-1, 3), self.lattice, self.grid)
 
     # -- lifecycle ---------------------------------------------------------------------------
     def initialize(self, t0: float = 0.0) -> None:
@@ -331,12 +331,12 @@ class WakeComponent(Component):
         if not np.all(np.isfinite(vel)):
             raise ComponentError(f"{self.kind}.do_step: non-finite induced velocity at t={t:.6g}")
         probes = self.inputs["probe_x"].reshape(-1, 3)
-        # probes outside the grid get the direct Biot-Savart velocity (fields.velocity_at), and
+        # probes outside the grid get the direct Biot-Savart velocity (velocity_at), and
         # so do lattice nodes whose averaging cube misses the grid
-        self.outputs["v_probe"][:] = fields.velocity_at(vel, self.omega, self.grid,
-                                                        probes).ravel()
-        self.outputs["v_lattice"][:] = fields.lattice_average(vel, self.grid, self.lattice,
-                                                              omega=self.omega).ravel()
+        self.outputs["v_probe"][:] = velocity_at(vel, self.omega, self.grid,
+                                                 probes).ravel()
+        self.outputs["v_lattice"][:] = lattice_average(vel, self.grid, self.lattice,
+                                                       omega=self.omega).ravel()
         for name, arr in self.outputs.items():
             if not np.all(np.isfinite(arr)):
                 bad = int(np.flatnonzero(~np.isfinite(arr))[0])
@@ -384,7 +384,7 @@ class WakeComponent(Component):
     # -- output files ------------------------------------------------------------------------
     def snapshot(self, path: str) -> None:
         """Write omega, |omega| and v(omega_W) on the grid as a VTK ImageData (.vti) file."""
-        from components.wake.vtk import write_vti
+        from components.vtm.vtk import write_vti
 
         vel = self.velocity_field
         write_vti(path, self.grid, {"omega": self.omega,

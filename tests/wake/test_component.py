@@ -10,8 +10,8 @@ import pytest
 
 from components.common import ComponentError
 from components.rotor import rigid_blade_points
+from components.vtm.deposition import deposit_filaments
 from components.wake import WakeComponent, WakeConfig
-from components.wake.source import deposit_filaments
 
 # A small grid around the disc (h = 0.1): x, y in [-1.2, 1.2], z in [-0.8, 0.8]; the lattice
 # (x, y in [-1.25, 1.25], z in [-0.75, 0.75]) covers every cell centre, and every node's

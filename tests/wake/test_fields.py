@@ -1,4 +1,5 @@
-"""Grid <-> point queries and difference operators (components/wake/fields.py).
+"""Grid <-> point queries and difference operators (components/vtm: interpolation.py,
+biot_savart.py, lattice_transfer.py, differences.py).
 
 Expected values: trilinear interpolation and cube averages reproduce linear fields exactly
 (they are exact for polynomials of degree 1); the central / one-sided differences are second
@@ -15,17 +16,12 @@ import pathlib
 import numpy as np
 import pytest
 
-from components.wake.fields import (
-    curl,
-    divergence,
-    induced_velocity_direct,
-    interpolate,
-    lattice_average,
-    lattice_to_grid,
-    velocity_at,
-)
-from components.wake.grid import Grid, Lattice
-from components.wake.velocity import FreeSpaceVelocity
+from components.vtm.biot_savart import induced_velocity_direct, velocity_at
+from components.vtm.differences import curl, divergence
+from components.vtm.grid import Grid, Lattice
+from components.vtm.interpolation import interpolate
+from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
+from components.vtm.velocity import FreeSpaceVelocity
 
 
 def _load_ring_reference():

@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pytest
 
-from components.wake.grid import Grid
-from components.wake.transport import VorticityTransport, linear_impulse, total_vorticity
+from components.vtm.grid import Grid
+from components.vtm.transport import VorticityTransport, linear_impulse, total_vorticity
 
-velocity = pytest.importorskip("components.wake.velocity")
+velocity = pytest.importorskip("components.vtm.velocity")
 
 MARGIN = 3.0     # box half-width R + MARGIN sigma: exp(-MARGIN^2) = 1e-4 of the peak at the faces
 PROJECT_EVERY = 10   # omega <- curl v(omega) every 10 steps (docs/wake_transport.md)

@@ -27,10 +27,10 @@ import math
 import numpy as np
 import pytest
 
-from components.wake.grid import Grid
-from components.wake.transport import VorticityTransport
+from components.vtm.grid import Grid
+from components.vtm.transport import VorticityTransport
 
-velocity = pytest.importorskip("components.wake.velocity")
+velocity = pytest.importorskip("components.vtm.velocity")
 
 R = 1.0
 SIGMA = 0.25           # R / sigma = 4 (the task asks for >= 3; see docs/wake_transport.md)

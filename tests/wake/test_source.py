@@ -1,4 +1,4 @@
-"""Tests of the blade vorticity source (components/wake/source.py): conservation of the deposited
+"""Tests of the blade vorticity source (components/vtm/deposition.py): conservation of the deposited
 vorticity, Kelvin closure of the trailed + shed loops, signs, and continuity of the deposited
 tip path when the tip moves several cells per step."""
 
@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from components.rotor import rigid_blade_points
-from components.wake.fields import divergence
-from components.wake.grid import Grid
-from components.wake.source import (
+from components.vtm.deposition import (
     BladeSource,
     _deposit_solenoidal_kernel,
     deposit_filaments,
     shed_filaments,
     trailed_filaments,
 )
+from components.vtm.differences import divergence
+from components.vtm.grid import Grid
 
 GAMMA = 0.05
 R_ROOT = 0.2
@@ -181,7 +181,7 @@ def test_deposit_is_discretely_solenoidal(disc_grid):
     # shorter must cut it by about 16; measured 12, asked > 8, since the piece count per chord
     # is rounded up). For closed loops (revolution + stopping vortex) nothing
     # else remains. Plain CIC leaves O(1) divergence along every oblique or curved stretch.
-    # Measure: max |div omega| h / max |omega| (central differences, fields.divergence).
+    # Measure: max |div omega| h / max |omega| (central differences, differences.divergence).
     g = disc_grid
     ratio = {}
     for kernel, piece in (("solenoidal", 0.25), ("solenoidal", 0.0625), ("cic", 0.25)):

@@ -1,4 +1,4 @@
-"""Kernel-level checks of the WAF vorticity transport (components.wake.transport).
+"""Kernel-level checks of the WAF vorticity transport (components.vtm.transport).
 
 Every expected value is derived in the comment next to its assertion; measured numbers are in
 docs/wake_transport.md.
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from components.common.component import ComponentError
-from components.wake._waf_kernels import flux_limiter
-from components.wake.grid import Grid
-from components.wake.transport import (
+from components.vtm._waf_kernels import flux_limiter
+from components.vtm.grid import Grid
+from components.vtm.transport import (
     LIMITER_PROPERTIES,
     LIMITERS,
     VorticityTransport,

@@ -1,4 +1,4 @@
-"""Free-space velocity solve (components/wake/velocity.py) against independent references.
+"""Free-space velocity solve (components/vtm/velocity.py) against independent references.
 
 References:
 - the discrete convolution psi_i = sum_j h^3 G_{i-j} omega_j evaluated by brute force (checks
@@ -21,9 +21,9 @@ import pytest
 from scipy import integrate
 from scipy.special import erf, erfc
 
-from components.wake.fields import divergence
-from components.wake.grid import Grid
-from components.wake.velocity import (
+from components.vtm.differences import divergence
+from components.vtm.grid import Grid
+from components.vtm.velocity import (
     CUBE_MEAN_INV_R,
     EPSTEIN_ZETA_CUBIC_HALF,
     FreeSpaceVelocity,

@@ -1,4 +1,4 @@
-"""VTK ImageData writer (components/wake/vtk.py): the file is parsed here independently (XML +
+"""VTK ImageData writer (components/vtm/vtk.py): the file is parsed here independently (XML +
 the raw appended block as the VTK XML format defines it) and must return the written values."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from components.wake.grid import Grid
-from components.wake.vtk import write_vti
+from components.vtm.grid import Grid
+from components.vtm.vtk import write_vti
 
 
 def read_vti(path):

@@ -92,7 +92,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from components.wake.grid import Grid
+from components.vtm.grid import Grid
 
 
 @njit(cache=True)

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 import scipy.fft as sfft
 
-from components.wake.grid import Grid
+from components.vtm.grid import Grid
 
 #: Epstein zeta function of the simple cubic lattice at s = 1/2, Z(1/2) = sum'_m |m|^-1
 #: (analytically continued); by the Ewald / theta-function split,

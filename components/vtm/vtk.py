@@ -15,7 +15,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from components.wake.grid import Grid
+from components.vtm.grid import Grid
 
 _VTK_TYPES = {np.dtype(np.float32): "Float32", np.dtype(np.float64): "Float64"}
 

@@ -37,18 +37,18 @@ from collections.abc import Callable
 import numpy as np
 
 from components.common.component import ComponentError
-from components.wake import _waf_kernels as K
-from components.wake.grid import Grid
+from components.vtm import _waf_kernels as waf_kernels
+from components.vtm.grid import Grid
 
 #: Flux limiters B(r) available to the WAF scheme, name -> kernel id. Every TVD entry is tested
 #: automatically (tests/wake/test_transport.py is parametrised over this registry).
 LIMITERS: dict[str, int] = {
-    "superbee": K.SUPERBEE,
-    "vanleer": K.VANLEER,
-    "minmod": K.MINMOD,
-    "mc": K.MC,
-    "upwind": K.UPWIND,
-    "none": K.NONE,
+    "superbee": waf_kernels.SUPERBEE,
+    "vanleer": waf_kernels.VANLEER,
+    "minmod": waf_kernels.MINMOD,
+    "mc": waf_kernels.MC,
+    "upwind": waf_kernels.UPWIND,
+    "none": waf_kernels.NONE,
 }
 
 #: Properties of each limiter: formal order on smooth solutions and whether the scheme is TVD
@@ -91,7 +91,7 @@ def ghost_centres(grid: Grid, axis: int, side: str) -> np.ndarray:
 class VorticityTransport:
     """Advection and stretching of a cell-centred vorticity field on ``grid``.
 
-    grid: the components.wake.grid.Grid the fields live on.
+    grid: the components.vtm.grid.Grid the fields live on.
     limiter: a name in LIMITERS (default superbee).
     cfl: the largest Courant number |v_a| dt_sweep / h allowed in any direction, 0 < cfl <= 1
         (WAF is stable for |c| <= 1); step() sub-steps to respect it.
@@ -149,8 +149,12 @@ class VorticityTransport:
         self.project_every = int(project_every)
         self._steps = 0
         self.parallel = (grid.n_cells >= PARALLEL_MIN_CELLS) if parallel is None else bool(parallel)
-        self._sweep_kernel = K.waf_sweep if self.parallel else K.waf_sweep_serial
-        self._stretch_kernel = K.stretch_rhs if self.parallel else K.stretch_rhs_serial
+        if self.parallel:
+            self._sweep_kernel, self._stretch_kernel = (waf_kernels.waf_sweep,
+                                                        waf_kernels.stretch_rhs)
+        else:
+            self._sweep_kernel, self._stretch_kernel = (waf_kernels.waf_sweep_serial,
+                                                        waf_kernels.stretch_rhs_serial)
         self._parity = 0
         self._glo: list[np.ndarray] = []
         self._ghi: list[np.ndarray] = []
@@ -282,9 +286,9 @@ class VorticityTransport:
         q0[...] = omega
         self.stretch_rate(q0, vel, k1)
         if self.parallel:
-            K.axpy_into(omega, dt, k1, q0)
+            waf_kernels.axpy_into(omega, dt, k1, q0)
             self.stretch_rate(omega, vel, k2)
-            K.heun_finish(omega, q0, k1, k2, dt)
+            waf_kernels.heun_finish(omega, q0, k1, k2, dt)
         else:
             np.multiply(k1, dt, out=omega)
             omega += q0
@@ -352,14 +356,14 @@ class VorticityTransport:
         if self._vp is None:
             nx, ny, nz = self.grid.shape
             self._vp = np.empty((3, nx + 2, ny + 2, nz + 2))
-        K.curl_central(vel_induced, self.grid.h, self._vp, omega)
+        waf_kernels.curl_central(vel_induced, self.grid.h, self._vp, omega)
         return omega
 
     # ------------------------------------------------------------------ diagnostics
     def divergence(self, omega: np.ndarray) -> np.ndarray:
         """Central-difference div omega at cell centres (one-sided in boundary cells)."""
         out = np.empty(self.grid.shape)
-        K.divergence_central(omega, self.grid.h, out)
+        waf_kernels.divergence_central(omega, self.grid.h, out)
         return out
 
     def divergence_measure(self, omega: np.ndarray) -> float:

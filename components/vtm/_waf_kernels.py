@@ -1,6 +1,6 @@
-"""Numba kernels of the vorticity transport (components.wake.transport owns the data).
+"""Numba kernels of the vorticity transport (components.vtm.transport owns the data).
 
-Layouts (components/wake/grid.py): a vector field is float64 (3, nx, ny, nz), cell-centred; the
+Layouts (components/vtm/grid.py): a vector field is float64 (3, nx, ny, nz), cell-centred; the
 velocity is cell-centred too. Ghost cells are kept as slabs, one pair per axis:
 
 - ``glo[a]`` and ``ghi[a]`` have shape (3, 2, m, p), where (m, p) are the sizes of the two other
@@ -299,7 +299,7 @@ def divergence_central(q, h, out):
 @njit(cache=True, parallel=True)
 def curl_central(v, h, vp, out):
     """out = curl v by central differences (velocity ghosts linearly extrapolated). With v the
-    central-difference curl of a streamfunction (components.wake.velocity) this is exactly
+    central-difference curl of a streamfunction (components.vtm.velocity) this is exactly
     solenoidal in the central-difference divergence, because central differences commute."""
     nx, ny, nz = v.shape[1], v.shape[2], v.shape[3]
     for i in prange(nx + 2):

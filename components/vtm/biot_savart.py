@@ -1,0 +1,306 @@
+"""Biot-Savart velocity of cell vorticity at points: direct summation and a two-level treecode
+(components/vtm).
+
+``velocity_at``: the velocity of omega anywhere: interpolation of the solved velocity inside the
+box, Biot-Savart summation over the cells outside it (the field outside the grid is not zero,
+and no extrapolation is trusted there), accelerated by the treecode (``theta``)
+(docs/wake_velocity.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from components.vtm._checks import check_field, check_points
+from components.vtm.grid import Grid
+from components.vtm.interpolation import interpolate
+
+
+@numba.njit(cache=True)
+def _element_factor(r2, sigma, c_small, c_q):
+    """q(|r|/sigma) / |r|^3 for a Gaussian-cored element (sigma > 0), 1/|r|^3 for a point element
+    (sigma = 0; 0 at r = 0, the self term of a cell on its own centre)."""
+    if sigma > 0.0:
+        r = math.sqrt(r2)
+        s = r / sigma
+        if s < 1e-3:
+            return c_small * (1.0 - 0.6 * s * s) / (sigma * sigma * sigma)
+        if s > 6.0:
+            return 1.0 / (r2 * r)
+        return (math.erf(s) - c_q * s * math.exp(-s * s)) / (r2 * r)
+    if r2 == 0.0:
+        return 0.0
+    return 1.0 / (r2 * math.sqrt(r2))
+
+
+@numba.njit(cache=True, parallel=True)
+def _biot_savart_kernel(src_x, src_w, points, sigma, out):
+    """u(x) = sum_j (w_j x r) q(|r|/sigma) / (4 pi |r|^3), r = x - x_j, w_j = h^3 omega_j;
+    q = erf(s) - 2/sqrt(pi) s exp(-s^2) is the Gaussian-blob mass fraction (q -> 1 beyond 3 sigma).
+    """
+    inv4pi = 1.0 / (4.0 * math.pi)
+    c_small = 4.0 / (3.0 * math.sqrt(math.pi))
+    c_q = 2.0 / math.sqrt(math.pi)
+    for p in numba.prange(points.shape[0]):
+        x, y, z = points[p, 0], points[p, 1], points[p, 2]
+        ux = 0.0
+        uy = 0.0
+        uz = 0.0
+        for j in range(src_x.shape[0]):
+            rx = x - src_x[j, 0]
+            ry = y - src_x[j, 1]
+            rz = z - src_x[j, 2]
+            f = _element_factor(rx * rx + ry * ry + rz * rz, sigma, c_small, c_q)
+            wx, wy, wz = src_w[j, 0], src_w[j, 1], src_w[j, 2]
+            ux += f * (wy * rz - wz * ry)
+            uy += f * (wz * rx - wx * rz)
+            uz += f * (wx * ry - wy * rx)
+        out[p, 0] = ux * inv4pi
+        out[p, 1] = uy * inv4pi
+        out[p, 2] = uz * inv4pi
+
+
+@numba.njit(cache=True)
+def _add_expansion(u, r, S, M, Q, b, F, dF, ddF):
+    """u += the block's Biot-Savart velocity (without 1/4 pi) at offset r from its centre,
+    expanded to second moments: with F_k = r_k / r^3 = -d_k (1/r),
+    u = S x F - M_.e x d_e F + 1/2 Q_.ef x d_e d_f F."""
+    r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    dist = math.sqrt(r2)
+    inv_r2 = 1.0 / r2
+    inv_r3 = inv_r2 / dist
+    inv_r5 = inv_r3 * inv_r2
+    inv_r7 = inv_r5 * inv_r2
+    for k in range(3):
+        F[k] = r[k] * inv_r3
+    # d_e F_k = delta_ek / r^3 - 3 r_e r_k / r^5
+    for e in range(3):
+        for k in range(3):
+            dF[e, k] = (inv_r3 if e == k else 0.0) - 3.0 * r[e] * r[k] * inv_r5
+    # d_e d_f F_k = 15 r_e r_f r_k / r^7 - 3 (delta_ef r_k + delta_ek r_f + delta_fk r_e) / r^5
+    for e in range(3):
+        for f in range(3):
+            for k in range(3):
+                t = 15.0 * r[e] * r[f] * r[k] * inv_r7
+                if e == f:
+                    t -= 3.0 * r[k] * inv_r5
+                if e == k:
+                    t -= 3.0 * r[f] * inv_r5
+                if f == k:
+                    t -= 3.0 * r[e] * inv_r5
+                ddF[e, f, k] = t
+    sx, sy, sz = S[b, 0], S[b, 1], S[b, 2]
+    u[0] += sy * F[2] - sz * F[1]
+    u[1] += sz * F[0] - sx * F[2]
+    u[2] += sx * F[1] - sy * F[0]
+    for e in range(3):
+        mx, my, mz = M[b, 0, e], M[b, 1, e], M[b, 2, e]
+        u[0] -= my * dF[e, 2] - mz * dF[e, 1]
+        u[1] -= mz * dF[e, 0] - mx * dF[e, 2]
+        u[2] -= mx * dF[e, 1] - my * dF[e, 0]
+        for f in range(3):
+            qx, qy, qz = Q[b, 0, e, f], Q[b, 1, e, f], Q[b, 2, e, f]
+            u[0] += 0.5 * (qy * ddF[e, f, 2] - qz * ddF[e, f, 1])
+            u[1] += 0.5 * (qz * ddF[e, f, 0] - qx * ddF[e, f, 2])
+            u[2] += 0.5 * (qx * ddF[e, f, 1] - qy * ddF[e, f, 0])
+
+
+@numba.njit(cache=True)
+def _is_far(r, rad, sigma, theta):
+    dist = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    return dist * theta > rad and dist > rad + 6.0 * sigma
+
+
+@numba.njit(cache=True, parallel=True)
+def _treecode_kernel(src_x, src_w, cell_start, blk_c, blk_S, blk_M, blk_Q, blk_rad,
+                     blk_start, sup_c, sup_S, sup_M, sup_Q, sup_rad, points, sigma, theta, out):
+    """Two-level treecode: a super-block (or block) whose distance exceeds radius / theta and
+    radius + 6 sigma is replaced by its second-moment expansion (remainder O(theta^3) of its
+    strength), else it is opened; cells of opened blocks are summed directly."""
+    inv4pi = 1.0 / (4.0 * math.pi)
+    c_small = 4.0 / (3.0 * math.sqrt(math.pi))
+    c_q = 2.0 / math.sqrt(math.pi)
+    for p in numba.prange(points.shape[0]):
+        u = np.zeros(3)
+        r = np.empty(3)
+        F = np.empty(3)
+        dF = np.empty((3, 3))
+        ddF = np.empty((3, 3, 3))
+        for g in range(sup_c.shape[0]):
+            for k in range(3):
+                r[k] = points[p, k] - sup_c[g, k]
+            if _is_far(r, sup_rad[g], sigma, theta):
+                _add_expansion(u, r, sup_S, sup_M, sup_Q, g, F, dF, ddF)
+                continue
+            for b in range(blk_start[g], blk_start[g + 1]):
+                for k in range(3):
+                    r[k] = points[p, k] - blk_c[b, k]
+                if _is_far(r, blk_rad[b], sigma, theta):
+                    _add_expansion(u, r, blk_S, blk_M, blk_Q, b, F, dF, ddF)
+                    continue
+                for j in range(cell_start[b], cell_start[b + 1]):
+                    rx = points[p, 0] - src_x[j, 0]
+                    ry = points[p, 1] - src_x[j, 1]
+                    rz = points[p, 2] - src_x[j, 2]
+                    fac = _element_factor(rx * rx + ry * ry + rz * rz, sigma, c_small, c_q)
+                    wx, wy, wz = src_w[j, 0], src_w[j, 1], src_w[j, 2]
+                    u[0] += fac * (wy * rz - wz * ry)
+                    u[1] += fac * (wz * rx - wx * rz)
+                    u[2] += fac * (wx * ry - wy * rx)
+        out[p, 0] = u[0] * inv4pi
+        out[p, 1] = u[1] * inv4pi
+        out[p, 2] = u[2] * inv4pi
+
+
+@numba.njit(cache=True)
+def _moments(src_x, src_w, j0, j1, c, S, M, Q, rad, g):
+    """Centre (mean position of sources j0..j1-1), strength S_a = sum w_a, moments
+    M_ae = sum w_a d_e, Q_aef = sum w_a d_e d_f (d = x_j - c) and radius of group g."""
+    for k in range(3):
+        acc = 0.0
+        for j in range(j0, j1):
+            acc += src_x[j, k]
+        c[g, k] = acc / (j1 - j0)
+    for j in range(j0, j1):
+        d0 = src_x[j, 0] - c[g, 0]
+        d1 = src_x[j, 1] - c[g, 1]
+        d2 = src_x[j, 2] - c[g, 2]
+        rad[g] = max(rad[g], math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+        d = (d0, d1, d2)
+        for a in range(3):
+            w = src_w[j, a]
+            S[g, a] += w
+            for e in range(3):
+                M[g, a, e] += w * d[e]
+                for f in range(3):
+                    Q[g, a, e, f] += w * d[e] * d[f]
+
+
+@numba.njit(cache=True)
+def _build_tree(omega, ox, oy, oz, h, b):
+    """Sources (centres, h^3 omega) of the nonzero cells ordered by super-block ((4b)^3 cells)
+    and block (b^3 cells), with each group's offsets, centre, moments and radius."""
+    nx, ny, nz = omega.shape[1], omega.shape[2], omega.shape[3]
+    vol = h * h * h
+    n = nx * ny * nz
+    nbx, nby, nbz = -(-nx // b), -(-ny // b), -(-nz // b)
+    nblk_max = nbx * nby * nbz
+    bs = 4 * b
+    nsx, nsy, nsz = -(-nx // bs), -(-ny // bs), -(-nz // bs)
+    nsup_max = nsx * nsy * nsz
+    src_x = np.empty((n, 3))
+    src_w = np.empty((n, 3))
+    cell_start = np.zeros(nblk_max + 1, dtype=np.int64)
+    blk_start = np.zeros(nsup_max + 1, dtype=np.int64)
+    blk_c = np.zeros((nblk_max, 3))
+    blk_S = np.zeros((nblk_max, 3))
+    blk_M = np.zeros((nblk_max, 3, 3))
+    blk_Q = np.zeros((nblk_max, 3, 3, 3))
+    blk_rad = np.zeros(nblk_max)
+    sup_c = np.zeros((nsup_max, 3))
+    sup_S = np.zeros((nsup_max, 3))
+    sup_M = np.zeros((nsup_max, 3, 3))
+    sup_Q = np.zeros((nsup_max, 3, 3, 3))
+    sup_rad = np.zeros(nsup_max)
+    ncell = 0
+    nblk = 0
+    nsup = 0
+    for si in range(nsx):
+        for sj in range(nsy):
+            for sk in range(nsz):
+                sup_cell0 = ncell
+                sup_blk0 = nblk
+                for bi in range(si * 4, min(si * 4 + 4, nbx)):
+                    for bj in range(sj * 4, min(sj * 4 + 4, nby)):
+                        for bk in range(sk * 4, min(sk * 4 + 4, nbz)):
+                            blk_cell0 = ncell
+                            for i in range(bi * b, min(bi * b + b, nx)):
+                                for j in range(bj * b, min(bj * b + b, ny)):
+                                    for k in range(bk * b, min(bk * b + b, nz)):
+                                        w0 = omega[0, i, j, k]
+                                        w1 = omega[1, i, j, k]
+                                        w2 = omega[2, i, j, k]
+                                        if w0 == 0.0 and w1 == 0.0 and w2 == 0.0:
+                                            continue
+                                        src_x[ncell, 0] = ox + (i + 0.5) * h
+                                        src_x[ncell, 1] = oy + (j + 0.5) * h
+                                        src_x[ncell, 2] = oz + (k + 0.5) * h
+                                        src_w[ncell, 0] = w0 * vol
+                                        src_w[ncell, 1] = w1 * vol
+                                        src_w[ncell, 2] = w2 * vol
+                                        ncell += 1
+                            if ncell > blk_cell0:
+                                _moments(src_x, src_w, blk_cell0, ncell, blk_c, blk_S, blk_M,
+                                         blk_Q, blk_rad, nblk)
+                                nblk += 1
+                                cell_start[nblk] = ncell
+                if nblk > sup_blk0:
+                    _moments(src_x, src_w, sup_cell0, ncell, sup_c, sup_S, sup_M, sup_Q,
+                             sup_rad, nsup)
+                    nsup += 1
+                    blk_start[nsup] = nblk
+    return (src_x[:ncell], src_w[:ncell], cell_start[:nblk + 1], blk_c[:nblk], blk_S[:nblk],
+            blk_M[:nblk], blk_Q[:nblk], blk_rad[:nblk], blk_start[:nsup + 1], sup_c[:nsup],
+            sup_S[:nsup], sup_M[:nsup], sup_Q[:nsup], sup_rad[:nsup])
+
+
+def induced_velocity_direct(omega: np.ndarray, grid: Grid, points: np.ndarray,
+                            smoothing: float = 1.0, theta: float = 0.0,
+                            block: int = 4) -> np.ndarray:
+    """Velocity (n, 3) at points induced by the cell vorticity omega, by direct summation.
+
+    Each cell is a vortex element of strength h^3 omega at its centre with a Gaussian core of
+    radius ``smoothing * h`` (smoothing=0: the singular point kernel, self term skipped). The core
+    changes the velocity by less than 2e-15 relative at 6 core radii from every vorticity-bearing
+    cell, so at points a few cells outside the grid this is the free-space (midpoint-rule)
+    velocity of the grid's vorticity. Cells with zero vorticity are skipped.
+
+    theta = 0 (default): exact sum, cost O(n_points * n_nonzero_cells), parallel over points.
+    theta > 0: a two-level treecode. Blocks of block^3 cells and super-blocks of (4 block)^3
+    cells seen from a distance d > radius / theta (and beyond the cores) are replaced by their
+    Taylor expansion to second moments: relative error O(theta^3) of their contribution, and in
+    practice far less (measured in tests/wake/test_fields.py); cost O(n_points * (n_super +
+    opened blocks + cells of blocks opened)).
+    """
+    if not (np.isfinite(smoothing) and smoothing >= 0.0):
+        raise ValueError(f"induced_velocity_direct: smoothing={smoothing!r} must be >= 0")
+    if not (np.isfinite(theta) and 0.0 <= theta < 1.0):
+        raise ValueError(f"induced_velocity_direct: theta={theta!r} must be in [0, 1)")
+    if int(block) < 1:
+        raise ValueError(f"induced_velocity_direct: block={block!r} must be >= 1")
+    omega = check_field(omega, grid, "induced_velocity_direct")
+    pts = check_points(points, "induced_velocity_direct")
+    out = np.zeros((pts.shape[0], 3))
+    sigma = float(smoothing) * grid.h
+    if theta == 0.0:
+        flat = omega.reshape(3, -1)
+        nz_idx = np.flatnonzero(np.any(flat != 0.0, axis=0))
+        if nz_idx.size == 0:
+            return out
+        centres = grid.centres().reshape(3, -1)
+        src_x = np.ascontiguousarray(centres[:, nz_idx].T)
+        src_w = np.ascontiguousarray(flat[:, nz_idx].T) * grid.cell_volume
+        _biot_savart_kernel(src_x, src_w, pts, sigma, out)
+        return out
+    tree = _build_tree(omega, *grid.origin, grid.h, int(block))
+    if tree[0].shape[0] == 0:
+        return out
+    _treecode_kernel(*tree, pts, sigma, float(theta), out)
+    return out
+
+
+def velocity_at(velocity: np.ndarray, omega: np.ndarray, grid: Grid,
+                points: np.ndarray, theta: float = 0.15) -> np.ndarray:
+    """The free-space velocity of omega at arbitrary points (n, 3): ``interpolate(velocity)``
+    inside the grid box, ``induced_velocity_direct(omega, theta=theta)`` outside it (theta=0:
+    exact summation; the default 0.15 keeps the treecode error below ~4e-4 relative, measured)."""
+    pts = check_points(points, "velocity_at")
+    out = interpolate(velocity, grid, pts)
+    outside = ~grid.contains(pts)
+    if np.any(outside):
+        out[outside] = induced_velocity_direct(omega, grid, pts[outside], theta=theta)
+    return out
+
