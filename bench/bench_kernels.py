@@ -27,9 +27,9 @@ import numpy as np
 import scipy.fft as sfft
 from numba import njit, prange
 
-from components.wake.grid import Grid
-from components.wake.transport import VorticityTransport
-from components.wake.velocity import FreeSpaceVelocity
+from components.vtm.grid import Grid
+from components.vtm.transport import VorticityTransport
+from components.vtm.velocity import FreeSpaceVelocity
 
 #: the component's default grids: W (components/wake/component.py) and V (components/vortex)
 GRIDS = {"W default": (45, 32, 35), "V default": (70, 22, 24), "64^3": (64, 64, 64)}
