@@ -76,10 +76,10 @@ def _getv(v, axis, i, j, k):
     return v[j, k, i]
 
 
-@njit(cache=True)
-def _waf_line(buf, ubuf, dtdx, lim, n, flux):
-    """WAF fluxes of one line. buf[m + 2] is cell m (m = -2 .. n + 1) and ubuf[m + 2] its
-    velocity; fills flux[f] for the faces f = 0 .. n (face f between cells f - 1 and f).
+@njit(cache=True, inline="always", error_model="numpy")
+def _face_flux(qm2, qL, qR, qp2, um2, uL, uR, up2, dtdx, lim):
+    """WAF flux at the face between cells L and R (m2 the cell left of L, p2 right of R) of
+    cell values q and cell velocities u.
 
     WAF for the flux function f(q, x) = u(x) q (Toro 2009 sec. 14.3 for a scalar law):
     F = 1/2 (f_L + f_R) - 1/2 sign(c) A(r, |c|) (f_R - f_L) with cell fluxes f = u q, the face
@@ -88,43 +88,109 @@ def _waf_line(buf, ubuf, dtdx, lim, n, flux):
     Richtmyer/Lax-Wendroff flux u_f q_f - dt/(2h) u_f (f_R - f_L), second order in space and
     time also where u varies (the compression term q du/dx is then integrated to O(dt^2));
     with constant u it reduces to the textbook linear-advection WAF.
+
+    error_model="numpy": r = dup / df is guarded by df != 0, so the division needs no Python
+    zero check, which would keep the face loops from vectorising.
     """
-    for f in range(n + 1):
-        fm2 = ubuf[f] * buf[f]
-        fL = ubuf[f + 1] * buf[f + 1]
-        fR = ubuf[f + 2] * buf[f + 2]
-        fp2 = ubuf[f + 3] * buf[f + 3]
-        u = 0.5 * (ubuf[f + 1] + ubuf[f + 2])
-        c = u * dtdx
-        df = fR - fL
-        if c >= 0.0:
-            dup = fL - fm2
-        else:
-            dup = fp2 - fR
-        if df != 0.0:
-            r = dup / df
-        else:
-            r = 0.0
-        a = 1.0 - (1.0 - abs(c)) * flux_limiter(r, lim)
-        if c >= 0.0:
-            flux[f] = 0.5 * (fL + fR) - 0.5 * a * df
-        else:
-            flux[f] = 0.5 * (fL + fR) + 0.5 * a * df
-
-
-@njit(cache=True)
-def _sweep_plane(q, va, axis, j, dtdx, lim, glo, ghi, buf, ubuf, flux):
-    """All lines of plane index j of a sweep along `axis` (see waf_sweep)."""
-    n = q.shape[1 + axis]
-    if axis == 2:
-        p = q.shape[2]
+    fm2 = um2 * qm2
+    fL = uL * qL
+    fR = uR * qR
+    fp2 = up2 * qp2
+    u = 0.5 * (uL + uR)
+    c = u * dtdx
+    df = fR - fL
+    if c >= 0.0:
+        dup = fL - fm2
     else:
-        p = q.shape[3]
-    for k in range(p):
+        dup = fp2 - fR
+    if df != 0.0:
+        r = dup / df
+    else:
+        r = 0.0
+    a = 1.0 - (1.0 - abs(c)) * flux_limiter(r, lim)
+    if c >= 0.0:
+        return 0.5 * (fL + fR) - 0.5 * a * df
+    return 0.5 * (fL + fR) + 0.5 * a * df
+
+
+@njit(cache=True, error_model="numpy")
+def _rows_velocity(va, axis, p, U, inlo, inhi):
+    """Plane p of a sweep along axis 0 or 1 as rows (the swept index) by columns (z): U[i + 2]
+    the velocity of row i, ghost rows -2, -1, n, n + 1 by linear extrapolation (second order
+    for the smooth velocity field, and exact for the linear fields of the strain tests, so
+    boundary fluxes match the interior); inlo / inhi: per column, whether the low / high
+    boundary face is an inflow face. The whole arrays are passed with the plane index (not a
+    strided view), so numba knows z is contiguous and vectorises the column loops."""
+    n = U.shape[0] - 4
+    m = U.shape[1]
+    if axis == 0:
         for i in range(n):
-            ubuf[i + 2] = _getv(va, axis, i, j, k)
-        # velocity ghosts: linear extrapolation (second order for the smooth velocity field, and
-        # exact for the linear fields of the strain tests, so boundary fluxes match the interior)
+            for k in range(m):
+                U[i + 2, k] = va[i, p, k]
+    else:
+        for i in range(n):
+            for k in range(m):
+                U[i + 2, k] = va[p, i, k]
+    for k in range(m):
+        U[1, k] = 2.0 * U[2, k] - U[3, k]
+        U[0, k] = 3.0 * U[2, k] - 2.0 * U[3, k]
+        U[n + 2, k] = 2.0 * U[n + 1, k] - U[n, k]
+        U[n + 3, k] = 3.0 * U[n + 1, k] - 2.0 * U[n, k]
+        inlo[k] = U[1, k] + U[2, k] > 0.0
+        inhi[k] = U[n + 1, k] + U[n + 2, k] < 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _rows_sweep(q, c, axis, p, U, glo, ghi, inlo, inhi, dtdx, lim, B, F):
+    """WAF update of component c of plane p (see _rows_velocity) along its rows, the columns
+    side by side so that each face loop runs over contiguous columns (vectorised). U: padded
+    velocity from _rows_velocity; glo / ghi: the inflow ghost slabs of the axis; B (n + 4, m),
+    F (n + 1, m): scratch."""
+    n = B.shape[0] - 4
+    m = B.shape[1]
+    if axis == 0:
+        for i in range(n):
+            for k in range(m):
+                B[i + 2, k] = q[c, i, p, k]
+    else:
+        for i in range(n):
+            for k in range(m):
+                B[i + 2, k] = q[c, p, i, k]
+    for k in range(m):
+        if inlo[k]:
+            B[0, k] = glo[c, 0, p, k]
+            B[1, k] = glo[c, 1, p, k]
+        else:
+            B[0, k] = B[2, k]
+            B[1, k] = B[2, k]
+        if inhi[k]:
+            B[n + 2, k] = ghi[c, 0, p, k]
+            B[n + 3, k] = ghi[c, 1, p, k]
+        else:
+            B[n + 2, k] = B[n + 1, k]
+            B[n + 3, k] = B[n + 1, k]
+    for f in range(n + 1):
+        for k in range(m):
+            F[f, k] = _face_flux(B[f, k], B[f + 1, k], B[f + 2, k], B[f + 3, k],
+                                 U[f, k], U[f + 1, k], U[f + 2, k], U[f + 3, k], dtdx, lim)
+    if axis == 0:
+        for i in range(n):
+            for k in range(m):
+                q[c, i, p, k] = B[i + 2, k] - dtdx * (F[i + 1, k] - F[i, k])
+    else:
+        for i in range(n):
+            for k in range(m):
+                q[c, p, i, k] = B[i + 2, k] - dtdx * (F[i + 1, k] - F[i, k])
+
+
+@njit(cache=True, error_model="numpy")
+def _sweep_z_plane(q, va, i, dtdx, lim, glo, ghi, ubuf, buf, flux):
+    """The lines along z (the contiguous axis) of plane x = i, one line at a time with the face
+    loop over contiguous memory."""
+    ny, n = q.shape[2], q.shape[3]
+    for j in range(ny):
+        for k in range(n):
+            ubuf[k + 2] = va[i, j, k]
         ubuf[1] = 2.0 * ubuf[2] - ubuf[3]
         ubuf[0] = 3.0 * ubuf[2] - 2.0 * ubuf[3]
         ubuf[n + 2] = 2.0 * ubuf[n + 1] - ubuf[n]
@@ -132,50 +198,69 @@ def _sweep_plane(q, va, axis, j, dtdx, lim, glo, ghi, buf, ubuf, flux):
         inflow_lo = ubuf[1] + ubuf[2] > 0.0
         inflow_hi = ubuf[n + 1] + ubuf[n + 2] < 0.0
         for c in range(3):
-            for i in range(n):
-                buf[i + 2] = _get(q, axis, c, i, j, k)
+            line = q[c, i, j]
+            for k in range(n):
+                buf[k + 2] = line[k]
             if inflow_lo:
-                buf[0] = glo[c, 0, j, k]
-                buf[1] = glo[c, 1, j, k]
+                buf[0] = glo[c, 0, i, j]
+                buf[1] = glo[c, 1, i, j]
             else:
                 buf[0] = buf[2]
                 buf[1] = buf[2]
             if inflow_hi:
-                buf[n + 2] = ghi[c, 0, j, k]
-                buf[n + 3] = ghi[c, 1, j, k]
+                buf[n + 2] = ghi[c, 0, i, j]
+                buf[n + 3] = ghi[c, 1, i, j]
             else:
                 buf[n + 2] = buf[n + 1]
                 buf[n + 3] = buf[n + 1]
-            _waf_line(buf, ubuf, dtdx, lim, n, flux)
-            for i in range(n):
-                _set(q, axis, c, i, j, k, buf[i + 2] - dtdx * (flux[i + 1] - flux[i]))
+            for f in range(n + 1):
+                flux[f] = _face_flux(buf[f], buf[f + 1], buf[f + 2], buf[f + 3], ubuf[f],
+                                     ubuf[f + 1], ubuf[f + 2], ubuf[f + 3], dtdx, lim)
+            for k in range(n):
+                line[k] = buf[k + 2] - dtdx * (flux[k + 1] - flux[k])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy")
+def _sweep_planes(q, va, axis, dtdx, lim, glo, ghi, lo, hi):
+    """Planes lo .. hi - 1 of a sweep along `axis`: for x the planes y = j (rows x, columns z),
+    for y the planes x = i (rows y, columns z), for z the planes x = i (lines along z)."""
+    nx, ny, nz = va.shape
+    if axis == 2:
+        ubuf = np.empty(nz + 4)
+        buf = np.empty(nz + 4)
+        flux = np.empty(nz + 1)
+        for i in range(lo, hi):
+            _sweep_z_plane(q, va, i, dtdx, lim, glo, ghi, ubuf, buf, flux)
+        return
+    n = nx if axis == 0 else ny
+    U = np.empty((n + 4, nz))
+    B = np.empty((n + 4, nz))
+    F = np.empty((n + 1, nz))
+    inlo = np.empty(nz, dtype=np.bool_)
+    inhi = np.empty(nz, dtype=np.bool_)
+    for p in range(lo, hi):
+        _rows_velocity(va, axis, p, U, inlo, inhi)
+        for c in range(3):
+            _rows_sweep(q, c, axis, p, U, glo, ghi, inlo, inhi, dtdx, lim, B, F)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
 def waf_sweep(q, va, axis, dt, h, lim, glo, ghi):
     """One WAF sweep along `axis` over dt of every component of q (in place):
-    q_i <- q_i - dt/h (F_{i+1/2} - F_{i-1/2}); parallel over the planes of the first other axis."""
-    n = q.shape[1 + axis]
-    m = q.shape[2] if axis == 0 else q.shape[1]
-    dtdx = dt / h
-    for j in prange(m):
-        buf = np.empty(n + 4)
-        ubuf = np.empty(n + 4)
-        flux = np.empty(n + 1)
-        _sweep_plane(q, va, axis, j, dtdx, lim, glo, ghi, buf, ubuf, flux)
+    q_i <- q_i - dt/h (F_{i+1/2} - F_{i-1/2}); parallel over blocks of planes (y planes for the
+    x sweep, x planes otherwise), in 16 blocks (a few a thread on this machine's cores)."""
+    m = va.shape[1] if axis == 0 else va.shape[0]
+    nblocks = min(m, 16)
+    for t in prange(nblocks):
+        _sweep_planes(q, va, axis, dt / h, lim, glo, ghi, t * m // nblocks,
+                      (t + 1) * m // nblocks)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def waf_sweep_serial(q, va, axis, dt, h, lim, glo, ghi):
-    """waf_sweep on one thread (small grids, or callers on several threads)."""
-    n = q.shape[1 + axis]
-    m = q.shape[2] if axis == 0 else q.shape[1]
-    dtdx = dt / h
-    buf = np.empty(n + 4)
-    ubuf = np.empty(n + 4)
-    flux = np.empty(n + 1)
-    for j in range(m):
-        _sweep_plane(q, va, axis, j, dtdx, lim, glo, ghi, buf, ubuf, flux)
+    """waf_sweep on one thread (callers on several threads, or one thread a worker)."""
+    m = va.shape[1] if axis == 0 else va.shape[0]
+    _sweep_planes(q, va, axis, dt / h, lim, glo, ghi, 0, m)
 
 
 @njit(cache=True)

@@ -426,3 +426,58 @@ def test_diagonal_transport_and_splitting(splitting):
         assert np.allclose(cen, c0 + u * t, atol=2e-3)
         errs.append(np.abs(omega[0] - blob(c0 + u * t)).sum() * h ** 3)
     assert errs[0] / errs[1] >= 3.0
+
+
+def _waf_sweep_numpy(q, va, axis, dtdx, lim, glo, ghi):
+    """The WAF sweep of _waf_kernels._face_flux written out with numpy over whole arrays (the
+    same operations in the same order), as an independent reference for the kernels' loops,
+    ghost selection and memory layout."""
+    qa = np.moveaxis(q, 1 + axis, -1)
+    ua = np.moveaxis(va, axis, -1)
+    n = qa.shape[-1]
+    u = np.concatenate([3 * ua[..., :1] - 2 * ua[..., 1:2], 2 * ua[..., :1] - ua[..., 1:2], ua,
+                        2 * ua[..., -1:] - ua[..., -2:-1], 3 * ua[..., -1:] - 2 * ua[..., -2:-1]],
+                       axis=-1)
+    inlo = (u[..., 1] + u[..., 2] > 0)[..., None]
+    inhi = (u[..., n + 1] + u[..., n + 2] < 0)[..., None]
+    g = np.moveaxis(glo, 1, -1)
+    hh = np.moveaxis(ghi, 1, -1)
+    lo = np.where(inlo, g, qa[..., :1])
+    hi = np.where(inhi, hh, qa[..., -1:])
+    b = np.concatenate([lo, qa, hi], axis=-1)
+    fm2, fl, fr, fp2 = (u[..., s:s + n + 1] * b[..., s:s + n + 1] for s in range(4))
+    c = 0.5 * (u[..., 1:n + 2] + u[..., 2:n + 3]) * dtdx
+    df = fr - fl
+    dup = np.where(c >= 0, fl - fm2, fp2 - fr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(df != 0, dup / df, 0.0)
+    phi = np.vectorize(lambda x: flux_limiter(x, lim))(r)
+    a = 1.0 - (1.0 - np.abs(c)) * phi
+    flux = np.where(c >= 0, 0.5 * (fl + fr) - 0.5 * a * df, 0.5 * (fl + fr) + 0.5 * a * df)
+    new = b[..., 2:n + 2] - dtdx * (flux[..., 1:] - flux[..., :-1])
+    return np.ascontiguousarray(np.moveaxis(new, -1, 1 + axis))
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_sweep_kernels_equal_a_numpy_reference(parallel):
+    """Every limiter, axis and flow direction, with inflow ghosts and zero flux jumps (the
+    df = 0 branch): the plane-vectorised numba sweeps equal the whole-array numpy reference
+    bitwise (both round the same IEEE operations; numba is not given fastmath)."""
+    rng = np.random.default_rng(3)
+    shape = (11, 9, 10)
+    grid = Grid((0.0, 0.0, 0.0), 0.1, shape)
+    tr = VorticityTransport(grid, boundary=lambda p: rng.standard_normal(p.shape),
+                            parallel=parallel)
+    for lim in LIMITERS:
+        tr.lim_id = LIMITERS[lim]
+        for axis in range(3):
+            q = rng.standard_normal((3, *shape))
+            q[:, ::3] = 0.0
+            va = rng.standard_normal(shape) * 0.4
+            va[::2] += 0.3
+            vel = np.zeros((3, *shape))
+            vel[axis] = va
+            ref = _waf_sweep_numpy(q, va, axis, 0.05 / 0.1, tr.lim_id, tr._glo[axis],
+                                   tr._ghi[axis])
+            tr._sweep(q, vel, axis, 0.05)
+            assert np.array_equal(q, ref), (lim, axis, np.abs(q - ref).max())
