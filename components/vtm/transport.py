@@ -37,6 +37,7 @@ from collections.abc import Callable
 import numpy as np
 
 from components.common.component import ComponentError
+from components.common.threads import kernel_threads
 from components.vtm import _waf_kernels as waf_kernels
 from components.vtm.grid import Grid
 
@@ -64,12 +65,6 @@ LIMITER_PROPERTIES: dict[str, dict] = {
 }
 
 GhostSpec = str | np.ndarray | Callable[[np.ndarray], np.ndarray]
-
-#: Grids with at least this many cells run the parallel (prange) kernels by default; below it
-#: thread start-up and synchronisation of ~15 kernel launches per sub-step cost more than they
-#: save on 2 cores (and far more on a loaded machine).
-PARALLEL_MIN_CELLS = 200_000
-
 
 def _plane_axes(axis: int) -> tuple[int, int]:
     return tuple(a for a in range(3) if a != axis)  # type: ignore[return-value]
@@ -112,9 +107,10 @@ class VorticityTransport:
         omega alone (e.g. FreeSpaceVelocity(grid).velocity). Only for compact vorticity (W): a
         field whose vortex lines cross the boundary (V) is not the curl of its free-space
         velocity.
-    parallel: run the prange kernels (True), the single-thread ones (False), or decide from
-        the grid size (None: parallel from PARALLEL_MIN_CELLS cells). Use False when several
-        threads step solvers at once (numba's default workqueue layer is not thread safe).
+    parallel: run the prange kernels (True), the single-thread ones (False), or decide at every
+        call (None, default) by components.common.threads.kernel_threads(): threads for a
+        lone case on the main thread, serial in a sweep worker (ENCOUNTER_THREADS=1) and off
+        the main thread (numba's default workqueue layer is not thread safe).
     """
 
     def __init__(self, grid: Grid, limiter: str = "superbee", cfl: float = 0.5,
@@ -148,13 +144,7 @@ class VorticityTransport:
         self.projector = projector
         self.project_every = int(project_every)
         self._steps = 0
-        self.parallel = (grid.n_cells >= PARALLEL_MIN_CELLS) if parallel is None else bool(parallel)
-        if self.parallel:
-            self._sweep_kernel, self._stretch_kernel = (waf_kernels.waf_sweep,
-                                                        waf_kernels.stretch_rhs)
-        else:
-            self._sweep_kernel, self._stretch_kernel = (waf_kernels.waf_sweep_serial,
-                                                        waf_kernels.stretch_rhs_serial)
+        self._parallel = None if parallel is None else bool(parallel)
         self._parity = 0
         self._glo: list[np.ndarray] = []
         self._ghi: list[np.ndarray] = []
@@ -244,9 +234,17 @@ class VorticityTransport:
         return max(1, math.ceil(dt / dmax * (1.0 - 1e-12)))
 
     # ------------------------------------------------------------------ the operators
+    @property
+    def parallel(self) -> bool:
+        """Whether the prange kernels run now: the constructor's choice, or (parallel=None) the
+        run-time policy components.common.threads.kernel_threads() (the kernels give the same
+        bits either way)."""
+        return kernel_threads() > 1 if self._parallel is None else self._parallel
+
     def _sweep(self, omega, vel, axis, dt):
-        self._sweep_kernel(omega, vel[axis], axis, dt, self.grid.h, self.lim_id,
-                           self._glo[axis], self._ghi[axis])
+        kernel = waf_kernels.waf_sweep if self.parallel else waf_kernels.waf_sweep_serial
+        kernel(omega, vel[axis], axis, dt, self.grid.h, self.lim_id, self._glo[axis],
+               self._ghi[axis])
 
     def _advect_once(self, omega, vel, dt):
         if self.splitting == "strang":
@@ -277,8 +275,8 @@ class VorticityTransport:
         if self._vp is None:
             nx, ny, nz = self.grid.shape
             self._vp = np.empty((3, nx + 2, ny + 2, nz + 2))
-        self._stretch_kernel(omega, vel, self.grid.h, self.stretching == "conservative",
-                             self._vp, out)
+        kernel = waf_kernels.stretch_rhs if self.parallel else waf_kernels.stretch_rhs_serial
+        kernel(omega, vel, self.grid.h, self.stretching == "conservative", self._vp, out)
         return out
 
     def _stretch_once(self, omega, vel, dt):

@@ -1,0 +1,92 @@
+"""How many threads the numba kernels and FFTs of a solver may use, decided at run time.
+
+A lone case should keep both cores of this machine busy with threaded kernels; a sweep already
+keeps them busy with one case per worker process, and threads inside each worker then only
+contend for the same cores (a two-thread region waits for the second thread to be scheduled:
+about 4-12 ms a region on the shared machine, measured in bench/bench_kernels.py). So:
+
+- ``ENCOUNTER_THREADS`` in the environment, if set, is the number of threads (a sweep sets it
+  to 1 in its worker processes, ``set_threads(1)`` does it in-process);
+- otherwise the number of cores this process may run on (its CPU affinity), bounded by numba's
+  thread pool;
+- and always 1 off the main thread: libcosim steps FMUs on worker threads, and numba's default
+  ``workqueue`` threading layer is not safe when parallel kernels are launched from several
+  threads at once (DESIGN.md section 6), so solvers called from another thread run their serial
+  kernels.
+
+Solvers ask ``kernel_threads()`` when they are called, not when they are built, so the same
+solver object follows the policy of whoever steps it. The cost of asking is a dictionary lookup.
+The kernels that are always parallel (interpolation, Biot-Savart, lattice transfer) follow the
+policy through numba's thread count, which ``apply()`` sets on the main thread (at import and
+in ``set_threads``): with one thread a parallel region runs on the caller alone and never waits
+for a second thread (measured: a 0.04 ms pass has a 90th percentile of 24 ms with two threads
+on the loaded machine, 0.06 ms with one).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+#: environment variable holding the thread count (a positive integer)
+ENV = "ENCOUNTER_THREADS"
+
+
+def _cores() -> int:
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    try:
+        import numba
+
+        n = min(n, numba.config.NUMBA_NUM_THREADS)
+    except ImportError:
+        pass
+    return max(1, n)
+
+
+_CORES = _cores()
+
+
+def configured_threads() -> int:
+    """The thread count of the policy on the main thread (ENCOUNTER_THREADS or the cores)."""
+    raw = os.environ.get(ENV, "").strip()
+    if not raw:
+        return _CORES
+    try:
+        n = int(raw)
+    except ValueError:
+        raise ValueError(f"{ENV}={raw!r} must be a positive integer") from None
+    if n < 1:
+        raise ValueError(f"{ENV}={raw!r} must be a positive integer")
+    return min(n, _CORES)
+
+
+def kernel_threads() -> int:
+    """Threads the calling solver may use now: 1 off the main thread, else the policy."""
+    if threading.current_thread() is not threading.main_thread():
+        return 1
+    return configured_threads()
+
+
+def apply() -> None:
+    """Give numba's parallel regions launched from the main thread the policy's thread count."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    try:
+        import numba
+    except ImportError:
+        return
+    numba.set_num_threads(configured_threads())
+
+
+def set_threads(n: int) -> None:
+    """Set the policy of this process (and of the processes it starts): n threads."""
+    if int(n) < 1:
+        raise ValueError(f"set_threads: n={n!r} must be >= 1")
+    os.environ[ENV] = str(int(n))
+    apply()
+
+
+apply()
