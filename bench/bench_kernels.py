@@ -137,10 +137,10 @@ def bench_transport(name, shape, repeat) -> list[dict]:
             for r in transport_rows(name, grid, omega, vel, parallel, repeat)]
 
 
-def bench_velocity(name, shape, repeat, workers) -> dict:
+def bench_velocity(name, shape, repeat, workers, precision) -> dict:
     grid = Grid(tuple(-0.05 * np.asarray(shape)), 0.1, shape)
     omega, _ = smooth_field(grid, np.random.default_rng(2))
-    solver = FreeSpaceVelocity(grid, workers=workers)
+    solver = FreeSpaceVelocity(grid, workers=workers, precision=precision)
     out = np.empty_like(omega)
 
     def bare():
@@ -150,6 +150,7 @@ def bench_velocity(name, shape, repeat, workers) -> dict:
     clock = time.thread_time if workers == 1 else time.perf_counter
     ts, tb, ratio = paired(lambda: solver.velocity(omega, out=out), bare, repeat, clock)
     return {"grid": name, "shape": list(shape), "solver": type(solver).__name__,
+            "precision": precision,
             "fft_box": list(solver.fft_shape), "workers": workers,
             "clock": "thread CPU" if workers == 1 else "wall", "solve_ms": 1e3 * ts,
             "bare_fft_ms": 1e3 * tb, "bare_ffts": ratio,
@@ -175,15 +176,16 @@ def main(argv=None) -> dict:
             print(f"{r['grid']:>10} {r['kernel']:>27} {r['threads']:>3} {r['time_ms']:8.3f} "
                   f"{r['fused_pass_ms']:8.3f} {r['fused_passes']:7.1f} "
                   f"{r['Mcell_updates_per_s']:8.1f}")
-    print(f"\n{'grid':>10} {'solver':>20} {'FFT box':>14} {'wk':>2} {'solve ms':>9} "
-          f"{'bare FFT ms':>11} {'x bare':>6}")
+    print(f"\n{'grid':>10} {'solver':>18} {'precision':>9} {'FFT box':>14} {'wk':>2} "
+          f"{'solve ms':>9} {'bare FFT ms':>11} {'x bare':>6}   (bare: float64 on the grid)")
     for name, shape in grids.items():
-        for workers in (1, 2):
-            r = bench_velocity(name, shape, repeat, workers)
-            velocity.append(r)
-            print(f"{r['grid']:>10} {r['solver']:>20} {'x'.join(map(str, r['fft_box'])):>14} "
-                  f"{workers:>2} {r['solve_ms']:9.2f} {r['bare_fft_ms']:11.2f} "
-                  f"{r['bare_ffts']:6.1f}")
+        for precision in ("float64", "float32"):
+            for workers in (1, 2):
+                r = bench_velocity(name, shape, repeat, workers, precision)
+                velocity.append(r)
+                print(f"{r['grid']:>10} {r['solver']:>18} {precision:>9} "
+                      f"{'x'.join(map(str, r['fft_box'])):>14} {workers:>2} {r['solve_ms']:9.2f} "
+                      f"{r['bare_fft_ms']:11.2f} {r['bare_ffts']:6.1f}")
     res = {"transport": transport, "velocity": velocity}
     if args.json:
         with open(args.json, "w") as f:

@@ -91,19 +91,24 @@ def worker_cmd(run: str, revs: float, warmup: float) -> list[str]:
 
 
 def two_worker_speedup(run: str, revs: float, warmup: float) -> dict:
-    """Throughput of two concurrent single-case processes over one alone (level 2), each with
-    the sweep's thread policy (ENCOUNTER_THREADS=1)."""
-    env = dict(os.environ, ENCOUNTER_THREADS="1")
+    """Level 2 in separate processes: one alone with the lone-case policy (threads), one alone
+    and two at once with the sweep's policy (ENCOUNTER_THREADS=1). The speed-up is the
+    throughput of the two against the one single-thread process."""
 
-    def launch(k):
+    def launch(k, threads):
+        env = dict(os.environ)
+        env.pop("ENCOUNTER_THREADS", None)
+        if threads:
+            env["ENCOUNTER_THREADS"] = str(threads)
         procs = [subprocess.Popen(worker_cmd(run, revs, warmup), stdout=subprocess.PIPE,
                                   env=env, text=True) for _ in range(k)]
         return [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
 
-    one = launch(1)[0]["s_per_rev"]
-    two = [r["s_per_rev"] for r in launch(2)]
-    return {"one_s_per_rev": one, "two_s_per_rev": two,
-            "speedup": 2.0 * one / float(np.mean(two))}
+    lone = launch(1, None)[0]
+    one = launch(1, 1)[0]
+    two = launch(2, 1)
+    return {"lone_threads": lone, "one_single_thread": one, "two_single_thread": two,
+            "speedup": 2.0 * one["s_per_rev"] / float(np.mean([r["s_per_rev"] for r in two]))}
 
 
 def main(argv=None) -> dict:
@@ -138,8 +143,11 @@ def main(argv=None) -> dict:
     if not args.smoke:
         sp = two_worker_speedup(args.run, args.revs, args.warmup)
         res["two_workers"] = sp
-        print(f"  two level-2 processes at once: {sp['two_s_per_rev']} s/rev each, one alone "
-              f"{sp['one_s_per_rev']:.2f} s/rev: speed-up {sp['speedup']:.2f}")
+        lone, one = sp["lone_threads"], sp["one_single_thread"]
+        two = ", ".join(f"{r['s_per_rev']:.2f}" for r in sp["two_single_thread"])
+        print(f"  level 2 in its own process: threads {lone['s_per_rev']:.2f} s/rev (CPU/wall "
+              f"{lone['cpu_per_wall']:.2f}); one thread {one['s_per_rev']:.2f} s/rev; two "
+              f"one-thread processes at once {two} s/rev each: speed-up {sp['speedup']:.2f}")
     est = study_estimate(cfg, {k: v["s_per_rev"] for k, v in rows.items()},
                          res.get("two_workers", {}).get("speedup"))
     res["study"] = est

@@ -40,6 +40,7 @@ from components.vortex import profiles
 from components.vortex.perturbation import PerturbationSolver, core_centre, unit
 from components.vtm.grid import ExchangeLatticeConfig, Grid
 from components.vtm.transport import LIMITERS
+from components.vtm.velocity import COMPONENT_PRECISION, PRECISIONS
 
 SENSES = {"positive": 1, "negative": -1}
 REFERENCE_MOTIONS = ("ends", "fixed")
@@ -81,6 +82,8 @@ class VortexConfig(ExchangeLatticeConfig):
     limiter: str = param("superbee", "1", "WAF flux limiter (components.vtm.transport)",
                          choices=tuple(LIMITERS))
     cfl: float = param(0.8, "1", "largest Courant number of a transport sub-step, (0, 1]")
+    velocity_precision: str = param(COMPONENT_PRECISION, "", "floating-point precision of the "
+                                    "free-space solve of v(delta)", choices=PRECISIONS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
@@ -220,7 +223,8 @@ class VortexComponent(Component):
         transport = VorticityTransport(self.grid, self.config.limiter, self.config.cfl,
                                        boundary="zero")
         return PerturbationSolver(self.grid, self.profile, self.s, self.axis, transport,
-                                  FreeSpaceVelocity(self.grid))
+                                  FreeSpaceVelocity(self.grid,
+                                                    precision=self.config.velocity_precision))
 
     def initialize(self, t0: float = 0.0) -> None:
         self.t = float(t0)

@@ -39,6 +39,7 @@ import numba
 import numpy as np
 import scipy.fft as sfft
 
+from components.common.threads import kernel_threads
 from components.vtm.grid import Grid
 
 #: Epstein zeta function of the simple cubic lattice at s = 1/2, Z(1/2) = sum'_m |m|^-1
@@ -52,6 +53,10 @@ EPSTEIN_ZETA_CUBIC_HALF = -2.8372974794806196
 CUBE_MEAN_INV_R = 2.0 * (1.5 * math.log(2.0 + math.sqrt(3.0)) - 0.25 * math.pi)
 
 VORTICITY_KINDS = ("cell_average", "point")
+PRECISIONS = ("float64", "float32")
+#: precision of W's and V's solves (their ``velocity_precision``): single precision changes v by
+#: a relative ~1e-7 and keeps every accuracy test at its tolerance (docs/wake_velocity.md)
+COMPONENT_PRECISION = "float32"
 DIFFERENCE_ORDERS = (2, 4)
 
 
@@ -111,37 +116,61 @@ def central_difference_symbols(grid: Grid, fft_shape, order: int = 4) -> tuple[n
     return tuple(out)
 
 
+@numba.njit(cache=True, inline="always")
+def _curl_of_green_plane(spec, ghat, sx, sy, sz, i):
+    """Plane i of _curl_of_green_inplace."""
+    ly, mz = ghat.shape[1], ghat.shape[2]
+    a = sx[i]
+    for j in range(ly):
+        b = sy[j]
+        for k in range(mz):
+            c = sz[k]
+            g = ghat[i, j, k]
+            px = g * spec[0, i, j, k]
+            py = g * spec[1, i, j, k]
+            pz = g * spec[2, i, j, k]
+            # i * (s x psi_hat): multiplying by i is (re, im) -> (-im, re)
+            cx = b * pz - c * py
+            cy = c * px - a * pz
+            cz = a * py - b * px
+            spec[0, i, j, k] = complex(-cx.imag, cx.real)
+            spec[1, i, j, k] = complex(-cy.imag, cy.real)
+            spec[2, i, j, k] = complex(-cz.imag, cz.real)
+
+
 @numba.njit(cache=True, parallel=True)
 def _curl_of_green_inplace(spec, ghat, sx, sy, sz):
     """spec (3, Lx, Ly, Mz) holds omega_hat; overwrite it with v_hat = i s x (ghat omega_hat)."""
-    lx, ly, mz = ghat.shape
-    for i in numba.prange(lx):
-        a = sx[i]
+    for i in numba.prange(ghat.shape[0]):
+        _curl_of_green_plane(spec, ghat, sx, sy, sz, i)
+
+
+@numba.njit(cache=True)
+def _curl_of_green_inplace_serial(spec, ghat, sx, sy, sz):
+    """_curl_of_green_inplace on one thread."""
+    for i in range(ghat.shape[0]):
+        _curl_of_green_plane(spec, ghat, sx, sy, sz, i)
+
+
+@numba.njit(cache=True, inline="always")
+def _scale_plane(spec, ghat, i):
+    ly, mz = ghat.shape[1], ghat.shape[2]
+    for c in range(spec.shape[0]):
         for j in range(ly):
-            b = sy[j]
             for k in range(mz):
-                c = sz[k]
-                g = ghat[i, j, k]
-                px = g * spec[0, i, j, k]
-                py = g * spec[1, i, j, k]
-                pz = g * spec[2, i, j, k]
-                # i * (s x psi_hat): multiplying by i is (re, im) -> (-im, re)
-                cx = b * pz - c * py
-                cy = c * px - a * pz
-                cz = a * py - b * px
-                spec[0, i, j, k] = complex(-cx.imag, cx.real)
-                spec[1, i, j, k] = complex(-cy.imag, cy.real)
-                spec[2, i, j, k] = complex(-cz.imag, cz.real)
+                spec[c, i, j, k] *= ghat[i, j, k]
 
 
 @numba.njit(cache=True, parallel=True)
 def _scale_inplace(spec, ghat):
-    lx, ly, mz = ghat.shape
-    for i in numba.prange(lx):
-        for c in range(spec.shape[0]):
-            for j in range(ly):
-                for k in range(mz):
-                    spec[c, i, j, k] *= ghat[i, j, k]
+    for i in numba.prange(ghat.shape[0]):
+        _scale_plane(spec, ghat, i)
+
+
+@numba.njit(cache=True)
+def _scale_inplace_serial(spec, ghat):
+    for i in range(ghat.shape[0]):
+        _scale_plane(spec, ghat, i)
 
 
 class FreeSpaceVelocity:
@@ -157,65 +186,83 @@ class FreeSpaceVelocity:
     fourth order for smooth fields, with 2 second order; both cost the same to within the FFT
     box rounding.
 
-    The kernel spectrum is computed once (in the constructor). The instance keeps no per-call
-    state, but its numba kernels run parallel loops: use one instance per thread.
+    precision: "float64" (default) or "float32": the transforms and the kernel spectrum in
+    single precision (complex64), about half the time of the solve; the result changes by a
+    relative ~1e-7 (docs/wake_velocity.md), far below the discretisation error, and is returned
+    as float64 like the double-precision solve.
+    workers: threads of the FFTs and the spectral kernels; None (default) asks
+    components.common.threads.kernel_threads() at every call (threads for a lone case on the
+    main thread, one in a sweep worker or off the main thread).
+
+    The kernel spectrum is computed once (in the constructor). The instance keeps a buffer for
+    the input cast to its precision between calls: use one instance per thread.
     """
 
-    def __init__(self, grid: Grid, workers: int = 2, vorticity: str = "cell_average",
-                 difference_order: int = 4):
+    def __init__(self, grid: Grid, workers: int | None = None, vorticity: str = "cell_average",
+                 difference_order: int = 4, precision: str = "float64"):
         if not isinstance(grid, Grid):
             raise ValueError(f"FreeSpaceVelocity: grid must be a Grid, got {type(grid).__name__}")
-        if int(workers) < 1:
-            raise ValueError(f"FreeSpaceVelocity: workers={workers!r} must be >= 1")
+        if workers is not None and int(workers) < 1:
+            raise ValueError(f"FreeSpaceVelocity: workers={workers!r} must be >= 1 or None")
         if difference_order not in DIFFERENCE_ORDERS:
             raise ValueError(f"FreeSpaceVelocity: difference_order={difference_order!r} is not "
                              f"one of {list(DIFFERENCE_ORDERS)}")
+        if precision not in PRECISIONS:
+            raise ValueError(f"FreeSpaceVelocity: precision={precision!r} is not one of "
+                             f"{list(PRECISIONS)}")
         self.grid = grid
-        self.workers = int(workers)
+        self.workers = None if workers is None else int(workers)
         self.vorticity = vorticity
         self.difference_order = int(difference_order)
+        self.precision = precision
+        self._real = np.dtype(precision)
         self.w0 = self_weight(vorticity)
         self.halo = self.difference_order // 2
         self.fft_shape = fft_shape_for(grid.shape, self.halo)
-        self._ghat = green_kernel_spectrum(grid, self.fft_shape, self.w0)
-        self._sx, self._sy, self._sz = central_difference_symbols(grid, self.fft_shape,
-                                                                  self.difference_order)
+        self._ghat = green_kernel_spectrum(grid, self.fft_shape, self.w0).astype(self._real)
+        self._sx, self._sy, self._sz = (s.astype(self._real) for s in central_difference_symbols(
+            grid, self.fft_shape, self.difference_order))
+        self._input = np.empty((3, *grid.shape), dtype=self._real)
 
     @property
     def spectrum_bytes(self) -> int:
         """Bytes of the complex working spectra of one solve (3 components)."""
         lx, ly, mz = self._ghat.shape
-        return 3 * lx * ly * mz * 16
+        return 3 * lx * ly * mz * 2 * self._real.itemsize
 
     @property
     def kernel_bytes(self) -> int:
         return self._ghat.nbytes
 
     # -- transforms ------------------------------------------------------------------------------
+    def _threads(self) -> int:
+        return kernel_threads() if self.workers is None else self.workers
+
     def _check(self, omega: np.ndarray, routine: str) -> np.ndarray:
         omega = np.asarray(omega)
         if omega.shape != (3, *self.grid.shape):
             raise ValueError(f"FreeSpaceVelocity.{routine}: omega shape {omega.shape} must be "
                              f"(3, {', '.join(map(str, self.grid.shape))})")
-        return np.asarray(omega, dtype=np.float64)
+        if omega.dtype == self._real:
+            return omega
+        np.copyto(self._input, omega, casting="unsafe")
+        return self._input
 
-    def _forward(self, omega: np.ndarray) -> np.ndarray:
+    def _forward(self, omega: np.ndarray, w: int) -> np.ndarray:
         lx, ly, lz = self.fft_shape
-        w = self.workers
         spec = sfft.rfft(omega, n=lz, axis=3, workers=w)
         spec = sfft.fft(spec, n=ly, axis=2, workers=w, overwrite_x=True)
         spec = sfft.fft(spec, n=lx, axis=1, workers=w, overwrite_x=True)
         return spec
 
-    def _inverse(self, spec: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    def _inverse(self, spec: np.ndarray, out: np.ndarray | None, w: int) -> np.ndarray:
         nx, ny, nz = self.grid.shape
         lz = self.fft_shape[2]
-        w = self.workers
         spec = sfft.ifft(spec, axis=1, workers=w, overwrite_x=True)[:, :nx]
         spec = sfft.ifft(spec, axis=2, workers=w, overwrite_x=True)[:, :, :ny]
         real = sfft.irfft(spec, n=lz, axis=3, workers=w)[..., :nz]
         if out is None:
-            return np.ascontiguousarray(real)
+            return np.ascontiguousarray(real, dtype=np.float64)
         if out.shape != (3, nx, ny, nz) or out.dtype != np.float64:
             raise ValueError(f"FreeSpaceVelocity: out has shape {out.shape} and dtype {out.dtype},"
                              f" needs (3, {nx}, {ny}, {nz}) float64")
@@ -227,13 +274,16 @@ class FreeSpaceVelocity:
         """v = curl psi at cell centres, shape (3, nx, ny, nz), float64 (written into out if
         given)."""
         omega = self._check(omega, "velocity")
-        spec = self._forward(omega)
-        _curl_of_green_inplace(spec, self._ghat, self._sx, self._sy, self._sz)
-        return self._inverse(spec, out)
+        w = self._threads()
+        spec = self._forward(omega, w)
+        curl = _curl_of_green_inplace if w > 1 else _curl_of_green_inplace_serial
+        curl(spec, self._ghat, self._sx, self._sy, self._sz)
+        return self._inverse(spec, out, w)
 
     def streamfunction(self, omega: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Free-space vector streamfunction psi = G * omega at cell centres (3, nx, ny, nz)."""
         omega = self._check(omega, "streamfunction")
-        spec = self._forward(omega)
-        _scale_inplace(spec, self._ghat)
-        return self._inverse(spec, out)
+        w = self._threads()
+        spec = self._forward(omega, w)
+        (_scale_inplace if w > 1 else _scale_inplace_serial)(spec, self._ghat)
+        return self._inverse(spec, out, w)

@@ -54,7 +54,7 @@ from components.vtm.deposition import KERNELS, BladeSource
 from components.vtm.grid import ExchangeLatticeConfig, Grid
 from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
 from components.vtm.transport import LIMITERS, VorticityTransport
-from components.vtm.velocity import FreeSpaceVelocity
+from components.vtm.velocity import COMPONENT_PRECISION, PRECISIONS, FreeSpaceVelocity
 
 #: stretching forms of the transport (components/vtm/transport.py)
 STRETCHING = ("gradient", "conservative")
@@ -98,6 +98,9 @@ class WakeConfig(ExchangeLatticeConfig):
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
     deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
                                 "(see components/vtm/deposition.py)", choices=KERNELS)
+    velocity_precision: str = param(COMPONENT_PRECISION, "", "floating-point precision of the "
+                                    "free-space velocity solve's transforms",
+                                    choices=PRECISIONS)
 
 
 class WakeComponent(Component):
@@ -206,7 +209,7 @@ class WakeComponent(Component):
         self.grid = Grid((c.grid_x0, c.grid_y0, c.grid_z0), c.grid_h,
                          (c.grid_nx, c.grid_ny, c.grid_nz))
         self.lattice = c.exchange_lattice()
-        self.solver = FreeSpaceVelocity(self.grid)
+        self.solver = FreeSpaceVelocity(self.grid, precision=c.velocity_precision)
         self.transport = VorticityTransport(self.grid, c.limiter, c.cfl, "zero",
                                             stretching=c.stretching)
         self.source = BladeSource(self.grid, c.n_blades, c.n_stations, c.deposit_piece,

@@ -42,7 +42,8 @@ def saffman_speed(gamma, radius, sigma):
     return gamma / (4.0 * math.pi * radius) * (math.log(8.0 * radius / sigma) - 0.558)
 
 
-def test_ring_travels_at_saffman_speed():
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_ring_travels_at_saffman_speed(precision):
     """Mean speed over one core turnover within 5 % of Saffman's formula (the task's
     tolerance; at R/sigma = 4 the O(sigma^2/R^2) correction is -2 %, numerical diffusion at
     6 cells per sigma another ~1 %). The ring is held in the box by a uniform counter-flow
@@ -59,7 +60,7 @@ def test_ring_travels_at_saffman_speed():
     omega[0] = -w * x[1] / rs
     omega[1] = w * x[0] / rs
     u_s = saffman_speed(GAMMA, R, SIGMA)
-    solver = velocity.FreeSpaceVelocity(grid)
+    solver = velocity.FreeSpaceVelocity(grid, precision=precision)
     tr = VorticityTransport(grid, "superbee", cfl=0.5)
 
     def centroid(om):

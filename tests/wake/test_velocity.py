@@ -115,7 +115,8 @@ def ring_grid(cells_per_sigma: int) -> Grid:
     return Grid.from_bounds(-ext, ext, SIGMA / cells_per_sigma)
 
 
-def ring_errors(cells_per_sigma: int, variants, stride: int = 11) -> list[float]:
+def ring_errors(cells_per_sigma: int, variants, stride: int = 11,
+                precision: str = "float64") -> list[float]:
     """Relative L2 error over every stride-th cell centre of the grid, per solver variant
     (vorticity kind, difference order)."""
     grid = ring_grid(cells_per_sigma)
@@ -124,7 +125,8 @@ def ring_errors(cells_per_sigma: int, variants, stride: int = 11) -> list[float]
     errs = []
     for kind, order in variants:
         omega = ring_vorticity(grid, average=(kind == "cell_average"))
-        v = FreeSpaceVelocity(grid, vorticity=kind, difference_order=order).velocity(omega)
+        v = FreeSpaceVelocity(grid, vorticity=kind, difference_order=order,
+                              precision=precision).velocity(omega)
         v_num = v.reshape(3, -1).T[::stride]
         errs.append(np.linalg.norm(v_num - v_ref) / np.linalg.norm(v_ref))
     return errs
@@ -216,7 +218,10 @@ def test_fft_convolution_equals_free_space_direct_sum(kind, order):
         assert np.abs(div).max() < 1e-12 * np.abs(v_fft).max() / h
 
 
-def test_vortex_ring_accuracy_and_convergence():
+# float32: the transforms in single precision change v by a relative ~1e-7 (docs/wake_velocity.md),
+# so the accuracy and order bounds below, set by the discretisation, hold unchanged
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_vortex_ring_accuracy_and_convergence(precision):
     # The reference quadrature is converged to round-off (192 vs 384 nodes).
     grid = ring_grid(4)
     pts = np.ascontiguousarray(grid.centres().reshape(3, -1).T[::97])
@@ -230,7 +235,8 @@ def test_vortex_ring_accuracy_and_convergence():
 
     cells = (4, 6, 8)
     variants = [("cell_average", 4), ("point", 4), ("cell_average", 2)]
-    errs = np.array([ring_errors(m, variants) for m in cells])  # (grid, variant)
+    errs = np.array([ring_errors(m, variants, precision=precision)
+                     for m in cells])  # (grid, variant)
     # measured (docs/wake_velocity.md), relative L2 at 4, 6, 8 cells per core radius sigma:
     #   cell_average, 4th-order curl: 4.96e-4, 1.01e-4, 3.24e-5
     #   point,        4th-order curl: 4.66e-4, 9.54e-5, 3.06e-5
@@ -248,7 +254,8 @@ def test_vortex_ring_accuracy_and_convergence():
         assert min(p) > bound, (variants[col], errs[:, col], p)
 
 
-def test_toroidal_blob_analytic_fourth_order():
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_toroidal_blob_analytic_fourth_order(precision):
     # psi = curl(phi e_z), phi = exp(-r^2/s^2): psi is Gaussian-compact, so it IS the free-space
     # streamfunction of omega = -lap psi. Closed forms (derived in docs/wake_velocity.md):
     #   omega = (-y, x, 0) phi (20/s^4 - 8 r^2/s^6)
@@ -267,7 +274,7 @@ def test_toroidal_blob_analytic_fourth_order():
         v_ex = np.stack([4 * x * z / s ** 4 * phi, 4 * y * z / s ** 4 * phi,
                          (4 / s ** 2 - 4 * (x * x + y * y) / s ** 4) * phi])
         psi_ex = np.stack([-2 * y / s ** 2 * phi, 2 * x / s ** 2 * phi, 0 * phi])
-        solver = FreeSpaceVelocity(grid, vorticity="point")
+        solver = FreeSpaceVelocity(grid, vorticity="point", precision=precision)
         v = solver.velocity(omega)
         psi = solver.streamfunction(omega)
         errs.append((np.linalg.norm(v - v_ex) / np.linalg.norm(v_ex),
@@ -288,5 +295,7 @@ def test_bad_configuration_raises():
         FreeSpaceVelocity(grid, vorticity="nodal")
     with pytest.raises(ValueError, match="difference_order"):
         FreeSpaceVelocity(grid, difference_order=6)
+    with pytest.raises(ValueError, match="precision"):
+        FreeSpaceVelocity(grid, precision="float16")
     with pytest.raises(ValueError, match="omega shape"):
         FreeSpaceVelocity(grid).velocity(np.zeros((3, 8, 8, 9)))
