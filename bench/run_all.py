@@ -6,7 +6,7 @@ FFT of the grid) and bench_study.py (s/revolution of each level and the trim, CP
 two-worker speed-up, the study estimate) write their rows into results.json with the commit and
 the load average, for comparison between commits. Timings live here, never in tests.
 
-    .venv/bin/python bench/run_all.py [--smoke] [--out bench/results.json]
+    .venv/bin/python bench/run_all.py [--smoke | --recorded] [--out bench/results.json]
 """
 
 from __future__ import annotations
@@ -37,10 +37,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true",
                     help="only the recorded benchmarks, at tiny sizes (the test suite's check)")
+    ap.add_argument("--recorded", action="store_true",
+                    help="only the benchmarks whose figures go into the record, full size")
     ap.add_argument("--out", default=str(HERE / "results.json"))
     args = ap.parse_args(argv)
     scripts = sorted(HERE.glob("bench_*.py"))
-    if args.smoke:
+    if args.smoke or args.recorded:
         scripts = [s for s in scripts if s.name in RECORDED]
     record = {"commit": commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "load_average_1min": os.getloadavg()[0], "cpus": os.cpu_count(),

@@ -26,6 +26,15 @@ def test_environment_sets_the_count_and_bad_values_are_named(monkeypatch):
     assert threads.kernel_threads() >= 1
 
 
+def test_without_the_variable_threads_only_on_free_cores(monkeypatch):
+    monkeypatch.delenv(threads.ENV, raising=False)
+    monkeypatch.setattr(threads, "_CORES", 2)
+    for load, n in ((1.0, 2), (1.3, 2), (1.8, 1), (11.0, 1)):
+        monkeypatch.setattr(threads, "_auto", {"t": -1e30, "n": 2})
+        monkeypatch.setattr(threads.os, "getloadavg", lambda load=load: (load, load, load))
+        assert threads.configured_threads() == n, load
+
+
 def test_off_the_main_thread_kernels_are_serial(monkeypatch):
     # DESIGN.md section 6: libcosim steps FMUs on worker threads
     monkeypatch.delenv(threads.ENV, raising=False)

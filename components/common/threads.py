@@ -7,15 +7,20 @@ about 4-12 ms a region on the shared machine, measured in bench/bench_kernels.py
 
 - ``ENCOUNTER_THREADS`` in the environment, if set, is the number of threads (a sweep sets it
   to 1 in its worker processes, ``set_threads(1)`` does it in-process);
-- otherwise the number of cores this process may run on (its CPU affinity), bounded by numba's
-  thread pool;
+- otherwise the cores this process may run on (its CPU affinity, bounded by numba's thread
+  pool) that the rest of the machine leaves free: all of them while the one-minute load average,
+  less this process's own thread, leaves a core idle for each extra thread, else one. A
+  threaded lone case on the loaded machine ran level 2 at 10.1 s a revolution against 1.9 s
+  on one thread (bench/bench_study.py, load average 11.7), so threads are used only when there
+  is a core to run them on. The decision is re-taken every few seconds;
 - and always 1 off the main thread: libcosim steps FMUs on worker threads, and numba's default
   ``workqueue`` threading layer is not safe when parallel kernels are launched from several
   threads at once (DESIGN.md section 6), so solvers called from another thread run their serial
   kernels.
 
 Solvers ask ``kernel_threads()`` when they are called, not when they are built, so the same
-solver object follows the policy of whoever steps it. The cost of asking is a dictionary lookup.
+solver object follows the policy of whoever steps it. Asking costs a dictionary lookup and,
+every few seconds, a read of the load average.
 The kernels that are always parallel (interpolation, Biot-Savart, lattice transfer) follow the
 policy through numba's thread count, which ``apply()`` sets on the main thread (at import and
 in ``set_threads``): with one thread a parallel region runs on the caller alone and never waits
@@ -27,6 +32,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 
 #: environment variable holding the thread count (a positive integer)
 ENV = "ENCOUNTER_THREADS"
@@ -47,13 +53,31 @@ def _cores() -> int:
 
 
 _CORES = _cores()
+#: seconds between two looks at the load average
+_RECHECK_S = 5.0
+_auto = {"t": -1e30, "n": _CORES}
+
+
+def _free_cores() -> int:
+    """The cores, of those this process may use, that the rest of the machine leaves idle (plus
+    the one this process runs on), from the one-minute load average."""
+    now = time.monotonic()
+    if now - _auto["t"] >= _RECHECK_S:
+        try:
+            others = max(0.0, os.getloadavg()[0] - 1.0)
+        except OSError:
+            others = 0.0
+        _auto["n"] = max(1, min(_CORES, int(_CORES - others + 0.5)))
+        _auto["t"] = now
+    return _auto["n"]
 
 
 def configured_threads() -> int:
-    """The thread count of the policy on the main thread (ENCOUNTER_THREADS or the cores)."""
+    """The thread count of the policy on the main thread (ENCOUNTER_THREADS, else the free
+    cores)."""
     raw = os.environ.get(ENV, "").strip()
     if not raw:
-        return _CORES
+        return _free_cores()
     try:
         n = int(raw)
     except ValueError:
@@ -64,21 +88,30 @@ def configured_threads() -> int:
 
 
 def kernel_threads() -> int:
-    """Threads the calling solver may use now: 1 off the main thread, else the policy."""
+    """Threads the calling solver may use now: 1 off the main thread, else the policy (numba's
+    thread count follows it)."""
     if threading.current_thread() is not threading.main_thread():
         return 1
-    return configured_threads()
+    n = configured_threads()
+    if n != _applied["n"]:
+        apply(n)
+    return n
 
 
-def apply() -> None:
+_applied = {"n": 0}
+
+
+def apply(n: int | None = None) -> None:
     """Give numba's parallel regions launched from the main thread the policy's thread count."""
     if threading.current_thread() is not threading.main_thread():
         return
+    n = configured_threads() if n is None else n
     try:
         import numba
     except ImportError:
         return
-    numba.set_num_threads(configured_threads())
+    numba.set_num_threads(n)
+    _applied["n"] = n
 
 
 def set_threads(n: int) -> None:
