@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 
+import numba
 import numpy as np
 import pytest
 
@@ -41,10 +42,11 @@ def test_off_the_main_thread_kernels_are_serial(monkeypatch):
     grid = Grid((0.0, 0.0, 0.0), 0.1, (8, 8, 8))
     tr = VorticityTransport(grid)
     seen = []
-    t = threading.Thread(target=lambda: seen.append((threads.kernel_threads(), tr.parallel)))
+    t = threading.Thread(target=lambda: seen.append((threads.kernel_threads(), tr.parallel,
+                                                      numba.get_num_threads())))
     t.start()
     t.join()
-    assert seen == [(1, False)]
+    assert seen == [(1, False, 1)]
 
 
 def test_one_thread_and_threads_give_the_same_bits(monkeypatch):

@@ -16,7 +16,8 @@ about 4-12 ms a region on the shared machine, measured in bench/bench_kernels.py
 - and always 1 off the main thread: libcosim steps FMUs on worker threads, and numba's default
   ``workqueue`` threading layer is not safe when parallel kernels are launched from several
   threads at once (DESIGN.md section 6), so solvers called from another thread run their serial
-  kernels.
+  kernels, and that thread's numba thread count is set to 1 (a Dask worker process with one
+  thread runs its tasks on such a thread).
 
 Solvers ask ``kernel_threads()`` when they are called, not when they are built, so the same
 solver object follows the policy of whoever steps it. Asking costs a dictionary lookup and,
@@ -91,6 +92,11 @@ def kernel_threads() -> int:
     """Threads the calling solver may use now: 1 off the main thread, else the policy (numba's
     thread count follows it)."""
     if threading.current_thread() is not threading.main_thread():
+        if not getattr(_local, "serial", False):
+            # numba's thread count is per thread: this one's parallel regions run on it alone
+            # (a Dask worker runs its tasks on such a thread)
+            _set_numba_threads(1)
+            _local.serial = True
         return 1
     n = configured_threads()
     if n != _applied["n"]:
@@ -99,6 +105,15 @@ def kernel_threads() -> int:
 
 
 _applied = {"n": 0}
+_local = threading.local()
+
+
+def _set_numba_threads(n: int) -> None:
+    try:
+        import numba
+    except ImportError:
+        return
+    numba.set_num_threads(n)
 
 
 def apply(n: int | None = None) -> None:
@@ -106,11 +121,7 @@ def apply(n: int | None = None) -> None:
     if threading.current_thread() is not threading.main_thread():
         return
     n = configured_threads() if n is None else n
-    try:
-        import numba
-    except ImportError:
-        return
-    numba.set_num_threads(n)
+    _set_numba_threads(n)
     _applied["n"] = n
 
 
