@@ -65,7 +65,8 @@ def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     m.terminate()
     return {"config": which, "nodes": sorted(needed), "s_per_rev": wall * case.spr / n,
-            "cpu_per_wall": cpu / wall, "revs": n / case.spr}
+            "cpu_s_per_rev": cpu * case.spr / n, "cpu_per_wall": cpu / wall,
+            "revs": n / case.spr}
 
 
 def study_estimate(cfg, s_rev: dict, speedup: float | None) -> dict:
@@ -138,7 +139,8 @@ def main(argv=None) -> dict:
         r = time_config(cfg, which, args.revs, args.warmup)
         rows[which] = r
         print(f"  {which:>7} ({'+'.join(r['nodes'])}): {r['s_per_rev']:7.2f} s/rev, "
-              f"CPU/wall {r['cpu_per_wall']:.2f}", flush=True)
+              f"CPU/wall {r['cpu_per_wall']:.2f}, {r['cpu_s_per_rev']:6.2f} CPU s/rev",
+              flush=True)
     res = {"run": args.run, "mu": MU, "configs": rows}
     if not args.smoke:
         sp = two_worker_speedup(args.run, args.revs, args.warmup)
@@ -154,6 +156,12 @@ def main(argv=None) -> dict:
     two = f"{est['two_workers_h']:.2f} h" if est["two_workers_h"] else "not measured"
     print(f"  study of {args.run}: {est['cases']} cases, {est['serial_h']:.2f} h serially, "
           f"{two} with two workers ({est['note']})")
+    # on a machine whose cores are free, a single-thread case's wall time is its CPU time, and
+    # two workers take half of it
+    free = study_estimate(cfg, {k: v["cpu_s_per_rev"] for k, v in rows.items()}, 2.0)
+    res["study_cpu"] = free
+    print(f"  the same from the CPU seconds a revolution (what free cores would give): "
+          f"{free['serial_h']:.2f} h serially, {free['two_workers_h']:.2f} h on two free cores")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)
