@@ -40,7 +40,7 @@ from components.vortex import profiles
 from components.vortex.perturbation import PerturbationSolver, core_centre, unit
 from components.vtm.grid import ExchangeLatticeConfig, Grid
 from components.vtm.transport import LIMITERS
-from components.vtm.velocity import COMPONENT_PRECISION, PRECISIONS
+from components.vtm.velocity import PRECISIONS
 
 SENSES = {"positive": 1, "negative": -1}
 REFERENCE_MOTIONS = ("ends", "fixed")
@@ -82,7 +82,9 @@ class VortexConfig(ExchangeLatticeConfig):
     limiter: str = param("superbee", "1", "WAF flux limiter (components.vtm.transport)",
                          choices=tuple(LIMITERS))
     cfl: float = param(0.8, "1", "largest Courant number of a transport sub-step, (0, 1]")
-    velocity_precision: str = param(COMPONENT_PRECISION, "", "floating-point precision of the "
+    # float64: in float32 the mirrored senses differ by a relative 1e-7 in the core position,
+    # and test_free_negative_vortex_is_the_mirror_of_the_positive holds them to 1e-12
+    velocity_precision: str = param("float64", "", "floating-point precision of the "
                                     "free-space solve of v(delta)", choices=PRECISIONS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")

@@ -54,9 +54,6 @@ CUBE_MEAN_INV_R = 2.0 * (1.5 * math.log(2.0 + math.sqrt(3.0)) - 0.25 * math.pi)
 
 VORTICITY_KINDS = ("cell_average", "point")
 PRECISIONS = ("float64", "float32")
-#: precision of W's and V's solves (their ``velocity_precision``): single precision changes v by
-#: a relative ~1e-7 and keeps every accuracy test at its tolerance (docs/wake_velocity.md)
-COMPONENT_PRECISION = "float32"
 DIFFERENCE_ORDERS = (2, 4)
 
 

@@ -54,7 +54,7 @@ from components.vtm.deposition import KERNELS, BladeSource
 from components.vtm.grid import ExchangeLatticeConfig, Grid
 from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
 from components.vtm.transport import LIMITERS, VorticityTransport
-from components.vtm.velocity import COMPONENT_PRECISION, PRECISIONS, FreeSpaceVelocity
+from components.vtm.velocity import PRECISIONS, FreeSpaceVelocity
 
 #: stretching forms of the transport (components/vtm/transport.py)
 STRETCHING = ("gradient", "conservative")
@@ -98,7 +98,9 @@ class WakeConfig(ExchangeLatticeConfig):
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
     deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
                                 "(see components/vtm/deposition.py)", choices=KERNELS)
-    velocity_precision: str = param(COMPONENT_PRECISION, "", "floating-point precision of the "
+    # float32: v changes by a relative ~1e-7 and every accuracy test keeps its tolerance
+    # (docs/wake_velocity.md), at 0.57-0.59 of the float64 solve's time
+    velocity_precision: str = param("float32", "", "floating-point precision of the "
                                     "free-space velocity solve's transforms",
                                     choices=PRECISIONS)
 
