@@ -38,8 +38,9 @@ import numpy as np
 from components.common import Component, ComponentError, Port, param
 from components.vortex import profiles
 from components.vortex.perturbation import PerturbationSolver, core_centre, unit
-from components.wake.grid import ExchangeLatticeConfig, Grid
-from components.wake.transport import LIMITERS
+from components.vtm.grid import ExchangeLatticeConfig, Grid
+from components.vtm.transport import LIMITERS
+from components.vtm.velocity import PRECISIONS
 
 SENSES = {"positive": 1, "negative": -1}
 REFERENCE_MOTIONS = ("ends", "fixed")
@@ -78,9 +79,13 @@ class VortexConfig(ExchangeLatticeConfig):
     grid_nx: int = param(70, "1", "V's grid: cells along x")
     grid_ny: int = param(22, "1", "V's grid: cells along y")
     grid_nz: int = param(24, "1", "V's grid: cells along z")
-    limiter: str = param("superbee", "1", "WAF flux limiter (components.wake.transport)",
+    limiter: str = param("superbee", "1", "WAF flux limiter (components.vtm.transport)",
                          choices=tuple(LIMITERS))
     cfl: float = param(0.8, "1", "largest Courant number of a transport sub-step, (0, 1]")
+    # float64: in float32 the mirrored senses differ by a relative 1e-7 in the core position,
+    # and test_free_negative_vortex_is_the_mirror_of_the_positive holds them to 1e-12
+    velocity_precision: str = param("float64", "", "floating-point precision of the "
+                                    "free-space solve of v(delta)", choices=PRECISIONS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
@@ -213,14 +218,15 @@ class VortexComponent(Component):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _build_solver(self) -> PerturbationSolver:
-        from components.wake.transport import VorticityTransport
-        from components.wake.velocity import FreeSpaceVelocity
+        from components.vtm.transport import VorticityTransport
+        from components.vtm.velocity import FreeSpaceVelocity
 
         # zero inflow ghosts for delta: the total vorticity entering is omega0 (undisturbed)
         transport = VorticityTransport(self.grid, self.config.limiter, self.config.cfl,
                                        boundary="zero")
         return PerturbationSolver(self.grid, self.profile, self.s, self.axis, transport,
-                                  FreeSpaceVelocity(self.grid))
+                                  FreeSpaceVelocity(self.grid,
+                                                    precision=self.config.velocity_precision))
 
     def initialize(self, t0: float = 0.0) -> None:
         self.t = float(t0)
@@ -305,7 +311,7 @@ class VortexComponent(Component):
         v_ext = self.inputs["v_ext"]
         if not np.any(v_ext):
             return None
-        from components.wake.fields import lattice_to_grid
+        from components.vtm.lattice_transfer import lattice_to_grid
 
         return lattice_to_grid(v_ext.reshape(-1, 3), self.lattice, self.grid)
 
@@ -317,7 +323,7 @@ class VortexComponent(Component):
         v = self.undisturbed_velocity(pts, self.t)
         if not self.config.free or self.delta is None or not np.any(self.delta):
             return v
-        from components.wake.fields import velocity_at
+        from components.vtm.biot_savart import velocity_at
 
         if self._v_delta is None:
             self._v_delta = self.solver.perturbation_velocity(self.delta)
@@ -389,7 +395,7 @@ class VortexComponent(Component):
 
     def snapshot(self, path) -> str:
         """Write omega_V = omega0 + delta, delta and v(omega_V) on V's grid as a VTK image."""
-        from components.wake.vtk import write_vti
+        from components.vtm.vtk import write_vti
 
         pts = np.moveaxis(self.grid.centres(), 0, -1).reshape(-1, 3)
         p = self.axis_point(self.t)

@@ -37,18 +37,19 @@ from collections.abc import Callable
 import numpy as np
 
 from components.common.component import ComponentError
-from components.wake import _waf_kernels as K
-from components.wake.grid import Grid
+from components.common.threads import kernel_threads
+from components.vtm import _waf_kernels as waf_kernels
+from components.vtm.grid import Grid
 
 #: Flux limiters B(r) available to the WAF scheme, name -> kernel id. Every TVD entry is tested
 #: automatically (tests/wake/test_transport.py is parametrised over this registry).
 LIMITERS: dict[str, int] = {
-    "superbee": K.SUPERBEE,
-    "vanleer": K.VANLEER,
-    "minmod": K.MINMOD,
-    "mc": K.MC,
-    "upwind": K.UPWIND,
-    "none": K.NONE,
+    "superbee": waf_kernels.SUPERBEE,
+    "vanleer": waf_kernels.VANLEER,
+    "minmod": waf_kernels.MINMOD,
+    "mc": waf_kernels.MC,
+    "upwind": waf_kernels.UPWIND,
+    "none": waf_kernels.NONE,
 }
 
 #: Properties of each limiter: formal order on smooth solutions and whether the scheme is TVD
@@ -64,12 +65,6 @@ LIMITER_PROPERTIES: dict[str, dict] = {
 }
 
 GhostSpec = str | np.ndarray | Callable[[np.ndarray], np.ndarray]
-
-#: Grids with at least this many cells run the parallel (prange) kernels by default; below it
-#: thread start-up and synchronisation of ~15 kernel launches per sub-step cost more than they
-#: save on 2 cores (and far more on a loaded machine).
-PARALLEL_MIN_CELLS = 200_000
-
 
 def _plane_axes(axis: int) -> tuple[int, int]:
     return tuple(a for a in range(3) if a != axis)  # type: ignore[return-value]
@@ -91,7 +86,7 @@ def ghost_centres(grid: Grid, axis: int, side: str) -> np.ndarray:
 class VorticityTransport:
     """Advection and stretching of a cell-centred vorticity field on ``grid``.
 
-    grid: the components.wake.grid.Grid the fields live on.
+    grid: the components.vtm.grid.Grid the fields live on.
     limiter: a name in LIMITERS (default superbee).
     cfl: the largest Courant number |v_a| dt_sweep / h allowed in any direction, 0 < cfl <= 1
         (WAF is stable for |c| <= 1); step() sub-steps to respect it.
@@ -112,9 +107,10 @@ class VorticityTransport:
         omega alone (e.g. FreeSpaceVelocity(grid).velocity). Only for compact vorticity (W): a
         field whose vortex lines cross the boundary (V) is not the curl of its free-space
         velocity.
-    parallel: run the prange kernels (True), the single-thread ones (False), or decide from
-        the grid size (None: parallel from PARALLEL_MIN_CELLS cells). Use False when several
-        threads step solvers at once (numba's default workqueue layer is not thread safe).
+    parallel: run the prange kernels (True), the single-thread ones (False), or decide at every
+        call (None, default) by components.common.threads.kernel_threads(): threads for a
+        lone case on the main thread, serial in a sweep worker (ENCOUNTER_THREADS=1) and off
+        the main thread (numba's default workqueue layer is not thread safe).
     """
 
     def __init__(self, grid: Grid, limiter: str = "superbee", cfl: float = 0.5,
@@ -148,9 +144,7 @@ class VorticityTransport:
         self.projector = projector
         self.project_every = int(project_every)
         self._steps = 0
-        self.parallel = (grid.n_cells >= PARALLEL_MIN_CELLS) if parallel is None else bool(parallel)
-        self._sweep_kernel = K.waf_sweep if self.parallel else K.waf_sweep_serial
-        self._stretch_kernel = K.stretch_rhs if self.parallel else K.stretch_rhs_serial
+        self._parallel = None if parallel is None else bool(parallel)
         self._parity = 0
         self._glo: list[np.ndarray] = []
         self._ghi: list[np.ndarray] = []
@@ -240,9 +234,17 @@ class VorticityTransport:
         return max(1, math.ceil(dt / dmax * (1.0 - 1e-12)))
 
     # ------------------------------------------------------------------ the operators
+    @property
+    def parallel(self) -> bool:
+        """Whether the prange kernels run now: the constructor's choice, or (parallel=None) the
+        run-time policy components.common.threads.kernel_threads() (the kernels give the same
+        bits either way)."""
+        return kernel_threads() > 1 if self._parallel is None else self._parallel
+
     def _sweep(self, omega, vel, axis, dt):
-        self._sweep_kernel(omega, vel[axis], axis, dt, self.grid.h, self.lim_id,
-                           self._glo[axis], self._ghi[axis])
+        kernel = waf_kernels.waf_sweep if self.parallel else waf_kernels.waf_sweep_serial
+        kernel(omega, vel[axis], axis, dt, self.grid.h, self.lim_id, self._glo[axis],
+               self._ghi[axis])
 
     def _advect_once(self, omega, vel, dt):
         if self.splitting == "strang":
@@ -273,8 +275,8 @@ class VorticityTransport:
         if self._vp is None:
             nx, ny, nz = self.grid.shape
             self._vp = np.empty((3, nx + 2, ny + 2, nz + 2))
-        self._stretch_kernel(omega, vel, self.grid.h, self.stretching == "conservative",
-                             self._vp, out)
+        kernel = waf_kernels.stretch_rhs if self.parallel else waf_kernels.stretch_rhs_serial
+        kernel(omega, vel, self.grid.h, self.stretching == "conservative", self._vp, out)
         return out
 
     def _stretch_once(self, omega, vel, dt):
@@ -282,9 +284,9 @@ class VorticityTransport:
         q0[...] = omega
         self.stretch_rate(q0, vel, k1)
         if self.parallel:
-            K.axpy_into(omega, dt, k1, q0)
+            waf_kernels.axpy_into(omega, dt, k1, q0)
             self.stretch_rate(omega, vel, k2)
-            K.heun_finish(omega, q0, k1, k2, dt)
+            waf_kernels.heun_finish(omega, q0, k1, k2, dt)
         else:
             np.multiply(k1, dt, out=omega)
             omega += q0
@@ -352,14 +354,14 @@ class VorticityTransport:
         if self._vp is None:
             nx, ny, nz = self.grid.shape
             self._vp = np.empty((3, nx + 2, ny + 2, nz + 2))
-        K.curl_central(vel_induced, self.grid.h, self._vp, omega)
+        waf_kernels.curl_central(vel_induced, self.grid.h, self._vp, omega)
         return omega
 
     # ------------------------------------------------------------------ diagnostics
     def divergence(self, omega: np.ndarray) -> np.ndarray:
         """Central-difference div omega at cell centres (one-sided in boundary cells)."""
         out = np.empty(self.grid.shape)
-        K.divergence_central(omega, self.grid.h, out)
+        waf_kernels.divergence_central(omega, self.grid.h, out)
         return out
 
     def divergence_measure(self, omega: np.ndarray) -> float:
