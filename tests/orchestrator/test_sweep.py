@@ -315,8 +315,8 @@ def test_fig6_renders_a_vorticity_surface_off_screen(tmp_path):
     pytest.importorskip("vtk")
     import numpy as np
 
-    from components.wake.grid import Grid
-    from components.wake.vtk import write_vti
+    from components.vtm.grid import Grid
+    from components.vtm.vtk import write_vti
     from orchestrator.figures import figure6
 
     # a vortex ring of radius 1 in the plane z = -0.5: |omega| = 1 inside a tube of radius 0.3
