@@ -1,4 +1,4 @@
-"""A generic pythonfmu (FMI 2.0 co-simulation) adapter over any ``components.common.Component``.
+"""The generic FMI 2.0 co-simulation state machine (pythonfmu) over any Component.
 
 An FMU script subclasses :class:`ComponentSlave` and names the component class::
 
@@ -8,15 +8,8 @@ An FMU script subclasses :class:`ComponentSlave` and names the component class::
     class Rotor(ComponentSlave):
         component_cls = RotorComponent
 
-Variables (value references in this order, see :func:`variable_table`):
-
-- every structural config field: causality ``local``, variability ``constant``, value from the
-  build configuration (``resources/fmu_build_config.json``, written by ``fmus.build``);
-- every other config field: causality ``parameter``, variability ``fixed``, FMI type from the
-  field type (float Real, int Integer, bool Boolean, str String), start = the build
-  configuration's value if given there, else the field default;
-- every port of ``component_cls.ports(config)``: Real ``name[1]`` .. ``name[size]`` (or ``name``
-  for a scalar port), causality input or output.
+The FMI variables and the model description come from ``fmus.model_description``; the
+workarounds for pythonfmu 0.7 (and why each is needed) are in ``fmus.pythonfmu_compat``.
 
 Lifecycle mapping: the component is constructed (from the parameter values) and initialised at
 ``t0`` (from fmi2SetupExperiment) lazily, the first time an output is read during
@@ -26,201 +19,51 @@ initialisation mode are the calculated values at t0 (libcosim propagates initial
 initialisation mode). fmi2DoStep copies the input buffer into ``component.inputs``, calls
 ``component.do_step(t, dt)`` and copies ``component.outputs`` back.
 
-Errors: pythonfmu 0.7 turns any Python exception into fmi2Fatal *and* drops its reference to
-the Python slave, so the next FMI call on that instance can crash the importer (measured: a
-segfault in fmi2Terminate after a garbage collection). Therefore no exception ever leaves a
-callback of this class: an invalid parameter or a failed step is logged with status fmi2Error
-(visible when the importer instantiated with loggingOn) and the instance is marked failed; every
-later fmi2DoStep then logs the message again and returns fmi2Discard (the only non-OK status a
-pythonfmu slave can return without a fatal error). Bulk get/set are vectorised over numpy
-buffers (one float64 buffer for all Real variables, each port block a slice).
+Errors: no exception ever leaves a callback of this class (pythonfmu_compat, item 1): an invalid
+parameter or a failed step is logged with status fmi2Error (visible when the importer
+instantiated with loggingOn) and the instance is marked failed; every later fmi2DoStep then logs
+the message again and returns fmi2Discard (the only non-OK status a pythonfmu slave can return
+without a fatal error). Bulk get/set are vectorised over numpy buffers (one float64 buffer for
+all Real variables, each port block a slice).
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
-import hashlib
 import json
 import pickle
-import sys
 import traceback
-import typing
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
-from urllib.parse import unquote, urlparse
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 import numpy as np
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 
 from components.common import Component, ComponentError
+from fmus.model_description import (
+    VarSpec,
+    complete_xml,
+    model_description_text,
+    resolve_build,
+    table_signature,
+    variable_table,
+)
+from fmus.pythonfmu_compat import (
+    keep_script_namespace_alive,
+    noop_get,
+    noop_set,
+    preload_blas,
+    resources_path,
+)
 
-try:
-    # Measured: when numba first loads scipy's BLAS/LAPACK bindings (scipy.libs' own
-    # libgfortran and OpenBLAS) inside a pythonfmu call (e.g. fmi2ExitInitializationMode of the
-    # rotor, whose kernels use them), the importer aborts at process exit with "corrupted
-    # double-linked list" in libgfortran's unit clean-up (fmpy simulate of the rotor: 7 of 10
-    # runs). Loading them here, when the FMU script is imported, avoids it (0 of 10).
-    import scipy.linalg.cython_blas  # noqa: F401
-    import scipy.linalg.cython_lapack  # noqa: F401
-except ImportError:  # scipy absent: numba's BLAS support is absent too
-    pass
+__all__ = ["BUILD_CONFIG_FILE", "ComponentSlave", "VarSpec", "resolve_build", "table_signature",
+           "variable_table"]
+
+preload_blas()
 
 #: file name of the build configuration inside the FMU's resources folder
 BUILD_CONFIG_FILE = "fmu_build_config.json"
-
-_TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
-_DIMENSIONLESS = ("", "1", "-")
-
-TIMING_NOTE = (
-    "Timing (exact under a fixed-step Jacobi master): outputs read at communication point t "
-    "describe t; moving probe positions are published as the positions at t + dt (end of the "
-    "coming step) and a provider outputs, after its step, its velocity at t + dt at the probe "
-    "positions it received.")
-
-
-@dataclass(frozen=True)
-class VarSpec:
-    """One FMI scalar variable of an adapted component (value reference = position in table)."""
-
-    name: str
-    vtype: str          # "Real", "Integer", "Boolean", "String"
-    causality: str      # "local" (structural constant), "parameter", "input", "output"
-    start: Any
-    description: str
-    unit: str
-    field: str | None = None   # config field this variable sets (parameters, aliased inputs)
-    port: str | None = None    # port name (inputs and outputs)
-    index: int = 0             # element of the port block (0-based)
-
-
-def _field_type(config_cls, f: dataclasses.Field) -> type:
-    try:
-        hints = typing.get_type_hints(config_cls)
-        t = hints.get(f.name, f.type)
-    except Exception:  # unresolved forward references: fall back to the default's type
-        t = f.type
-    if t in _TYPES:
-        return t
-    for py in (bool, int, float, str):  # bool before int: bool is an int subclass
-        if isinstance(f.default, py):
-            return py
-    raise ValueError(f"{config_cls.__name__}.{f.name}: type {t!r} has no FMI 2.0 scalar type")
-
-
-def resolve_build(component_cls: type[Component], build_config: dict | None):
-    """Split a (shared) build configuration for ``component_cls``.
-
-    Returns (structural, parameter_starts): structural values for every structural field (the
-    build configuration's value, else the field default) and the start values of every other
-    field. Keys the component does not declare are ignored.
-    """
-    build_config = dict(build_config or {})
-    structural, starts = {}, {}
-    for f in dataclasses.fields(component_cls.Config):
-        py = _field_type(component_cls.Config, f)
-        value = build_config.get(f.name, f.default)
-        if f.default is dataclasses.MISSING and f.name not in build_config:
-            raise ValueError(f"{component_cls.kind}: config field {f.name} has no default and "
-                             "is not in the build configuration")
-        if py is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, py) or (py is int and isinstance(value, bool)):
-            raise ValueError(f"{component_cls.kind}: build configuration {f.name}={value!r} is "
-                             f"not of type {py.__name__}")
-        (structural if f.metadata.get("structural") else starts)[f.name] = value
-    return structural, starts
-
-
-def variable_table(component_cls: type[Component], build_config: dict | None) -> list[VarSpec]:
-    """Every FMI variable of the FMU of ``component_cls`` built with ``build_config``, in value
-    reference order. Pure function of the component declaration and the build configuration,
-    so the builder and the FMU at run time agree on it (checked through
-    :func:`table_signature`)."""
-    structural, starts = resolve_build(component_cls, build_config)
-    config = component_cls.Config(**structural, **starts)
-    ports = component_cls.ports(config)
-    # a float field named like a scalar input is that input's initial value (the rotor's
-    # theta0 and cyclic): FMI has one variable for both, the input, whose start value is the
-    # field's value and whose value at construction time becomes the field's value
-    scalar_inputs = {p.name for p in ports if p.causality == "input" and p.size == 1}
-    aliased = {f.name for f in dataclasses.fields(component_cls.Config)
-               if f.name in scalar_inputs and not f.metadata.get("structural")
-               and _field_type(component_cls.Config, f) is float}
-    specs: list[VarSpec] = []
-    for f in dataclasses.fields(component_cls.Config):
-        if f.name in aliased:
-            continue
-        py = _field_type(component_cls.Config, f)
-        unit = f.metadata.get("unit", "1") or "1"
-        desc = f.metadata.get("description", "") or f.name
-        if unit not in _DIMENSIONLESS:
-            desc = f"{desc} [{unit}]"
-        choices = f.metadata.get("choices")
-        if choices:
-            desc += f"; one of {', '.join(map(str, choices))}"
-        if f.metadata.get("structural"):
-            specs.append(VarSpec(f.name, _TYPES[py], "local", structural[f.name],
-                                 desc + " (structural: fixed when the FMU was built)", unit,
-                                 field=f.name))
-        else:
-            specs.append(VarSpec(f.name, _TYPES[py], "parameter", starts[f.name], desc, unit,
-                                 field=f.name))
-    for causality in ("input", "output"):
-        for port in ports:
-            if port.causality != causality:
-                continue
-            base = port.description
-            if port.unit not in _DIMENSIONLESS:
-                base += f" [{port.unit}]"
-            if port.layout:
-                base += f", layout {port.layout} (C order)"
-            for i, name in enumerate(port.fmi_names()):
-                desc = base if port.scalar else f"{base}, element {i + 1} of {port.size}"
-                field = port.name if port.name in aliased else None
-                if field:
-                    desc += (f"; its value at initialisation is also the configuration field "
-                             f"{field}")
-                specs.append(VarSpec(name, "Real", causality, float(port.start), desc,
-                                     port.unit, field=field, port=port.name, index=i))
-    names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise ValueError(f"{component_cls.kind}: FMI variable names clash: {dup}")
-    return specs
-
-
-def table_signature(specs: list[VarSpec]) -> str:
-    """Hash of names, types and causalities, stored at build time and checked at run time."""
-    h = hashlib.sha256()
-    for s in specs:
-        h.update(f"{s.name}|{s.vtype}|{s.causality}\n".encode())
-    return h.hexdigest()[:16]
-
-
-def resources_path(resources: str | None) -> Path | None:
-    """The resources folder as a path (importers pass a path or a file:// URI)."""
-    if not resources:
-        return None
-    if resources.startswith("file:"):
-        parsed = urlparse(resources)
-        return Path(unquote(parsed.path))
-    return Path(resources)
-
-
-#: references to FMU script module namespaces, see ComponentSlave.__init_subclass__
-_SCRIPT_GLOBALS_KEEPALIVE: list[dict] = []
-
-
-def _noop_get():  # pythonfmu wants a getter per variable; the bulk methods below bypass them
-    return None
-
-
-def _noop_set(_value):
-    return None
 
 
 class ComponentSlave(Fmi2Slave):
@@ -231,21 +74,8 @@ class ComponentSlave(Fmi2Slave):
     default_experiment = None
 
     def __init_subclass__(cls, **kwargs):
-        """Compensate a reference-count bug of pythonfmu 0.7's C wrapper.
-
-        On every fmi2Instantiate the wrapper's findClass re-executes the FMU script in the
-        namespace of the (cached) script module and then Py_DECREFs that namespace dict, which
-        it only borrowed (PyModule_GetDict). Without compensation the script module's
-        ``__dict__`` is freed at the first instantiation and the second instantiation of the
-        same FMU in the process segfaults (measured). The class statement of the script runs
-        once per import and once per findClass (with the module's ``__name__``, so
-        ``cls.__module__`` names it), so holding one more reference to that namespace each time
-        it runs keeps the count right (a pointer leaked per instance).
-        """
         super().__init_subclass__(**kwargs)
-        module = sys.modules.get(cls.__module__)  # the script module, also during findClass
-        if module is not None:
-            _SCRIPT_GLOBALS_KEEPALIVE.append(module.__dict__)
+        keep_script_namespace_alive(cls)
 
     # -- construction ------------------------------------------------------------------------
     def __init__(self, **kwargs):
@@ -312,10 +142,7 @@ class ComponentSlave(Fmi2Slave):
         self._in_ports = [(p, sl) for p, (c, sl) in self._port_slices.items() if c == "input"]
         self._out_ports = [(p, sl) for p, (c, sl) in self._port_slices.items() if c == "output"]
 
-        doc = (cls.__doc__ or cls.__name__).strip().splitlines()[0]
-        struct = ", ".join(f"{s.name}={s.start}" for s in specs if s.causality == "local")
-        self.description = (f"{self._kind} ({cls.__module__}.{cls.__name__}): {doc} "
-                            f"Structural configuration: {struct or 'none'}. {TIMING_NOTE}")
+        self.description = model_description_text(cls, specs)
 
     def _register(self, s: VarSpec):
         causality = {"local": Fmi2Causality.local, "parameter": Fmi2Causality.parameter,
@@ -331,7 +158,7 @@ class ComponentSlave(Fmi2Slave):
         var_cls = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}[s.vtype]
         self.register_variable(
             var_cls(s.name, causality=causality, variability=variability,
-                    description=s.description, getter=_noop_get, setter=_noop_set),
+                    description=s.description, getter=noop_get, setter=noop_set),
             nested=False)
 
     # -- logging and failure -----------------------------------------------------------------
@@ -620,33 +447,5 @@ class ComponentSlave(Fmi2Slave):
 
     # -- model description ---------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = {}) -> Element:  # noqa: B006 (base API)
-        """pythonfmu's modelDescription plus what it leaves out: units (with UnitDefinitions),
-        ModelStructure/InitialUnknowns (every output: calculated in initialisation mode), and
-        the FMU-state capability flags."""
-        root = super().to_xml(model_options)
-        cosim = root.find("CoSimulation")
-        state = "true" if self.supports_state() else "false"
-        cosim.set("canGetAndSetFMUstate", state)
-        cosim.set("canSerializeFMUstate", state)
-
-        units = sorted({s.unit for s in self._specs
-                        if s.vtype == "Real" and s.unit not in _DIMENSIONLESS})
-        if units:
-            unit_defs = Element("UnitDefinitions")
-            for u in units:
-                unit_el = SubElement(unit_defs, "Unit", {"name": u})
-                if u == "rad":
-                    SubElement(unit_el, "BaseUnit", {"rad": "1"})
-            root.insert(list(root).index(cosim) + 1, unit_defs)
-        variables = root.find("ModelVariables")
-        for s, sv in zip(self._specs, variables.findall("ScalarVariable")):
-            if s.vtype == "Real" and s.unit not in _DIMENSIONLESS:
-                sv.find("Real").set("unit", s.unit)
-
-        structure = root.find("ModelStructure")
-        outputs = [str(vr + 1) for vr, s in enumerate(self._specs) if s.causality == "output"]
-        if outputs:
-            initial = SubElement(structure, "InitialUnknowns")
-            for index in outputs:
-                SubElement(initial, "Unknown", {"index": index})
-        return root
+        """pythonfmu's modelDescription completed by fmus.model_description.complete_xml."""
+        return complete_xml(super().to_xml(model_options), self._specs, self.supports_state())

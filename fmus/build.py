@@ -26,8 +26,9 @@ import tempfile
 from pathlib import Path
 
 import fmus
-from fmus.adapter import BUILD_CONFIG_FILE, resolve_build, table_signature, variable_table
+from fmus.adapter import BUILD_CONFIG_FILE
 from fmus.config import merged_build
+from fmus.model_description import resolve_build, table_signature, variable_table
 
 #: FMU model name -> (module, class) of the component it adapts (the FMU script imports the same)
 COMPONENTS: dict[str, tuple[str, str]] = {
