@@ -83,7 +83,7 @@ class ComponentSlave(Fmi2Slave):
         cls = self.component_cls
         self._kind = cls.kind
         self._failed: str | None = None
-        self._broken: str | None = None  # permanent: FMU and installed component disagree
+        self._broken: str | None = None  # permanent: model description and component disagree
         self._phase = "instantiated"
         self._t0 = 0.0
         self._time = 0.0
@@ -101,7 +101,7 @@ class ComponentSlave(Fmi2Slave):
         specs = variable_table(cls, build)
         self._specs = specs
         if stored_sig is not None and stored_sig != table_signature(specs):
-            self._broken = (f"{self._kind} FMU: the installed component declares other variables "
+            self._broken = (f"{self._kind} FMU: its component declares other variables "
                             f"than this FMU was built with (signature {table_signature(specs)} "
                             f"!= {stored_sig}); rebuild it with `encounter build-fmus`")
 

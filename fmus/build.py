@@ -6,8 +6,11 @@ encodes the structural configuration (readable part for the common fields, then 
 structural value and of every non-default parameter start value), so an orchestrator finds the
 build that matches its configuration with :func:`fmu_path` / :func:`find_fmu`. A build is
 skipped when an FMU of the same name exists and its manifest records the current source hash
-(the ``*.py`` files under ``fmus/``, ``components/common/`` and the component's own folders,
-see SOURCES, and the pythonfmu version).
+(of the code the FMU carries, see ``fmus.bundle``, its entry script and the pythonfmu version).
+
+Each FMU is self-contained: its ``resources/`` holds the packages ``components`` and ``fmus``
+under a name unique to the code (``fmus.bundle``), so the importer needs only a Python with
+numpy, scipy and numba.
 
 The effective build configuration is ``fmus.config.DEFAULT_BUILD`` updated with the caller's
 overrides; each component takes the fields its Config declares (see ``fmus.config``).
@@ -22,10 +25,12 @@ import hashlib
 import importlib
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
 import fmus
+from fmus import bundle
 from fmus.adapter import BUILD_CONFIG_FILE
 from fmus.config import merged_build
 from fmus.model_description import resolve_build, table_signature, variable_table
@@ -63,27 +68,21 @@ def component_class(name: str):
     return cls
 
 
-#: source folders each FMU executes (besides fmus/ and components/common/), for the cache key
-SOURCES: dict[str, tuple[str, ...]] = {
-    "Rotor": ("components/rotor",),
-    "Wake": ("components/wake",),
-    "Vortex": ("components/vortex", "components/wake"),  # V reuses W's solvers
-    "Probe": (),
-}
+def script_path(name: str) -> Path:
+    return SCRIPTS / f"{name}.py"
 
 
-def source_hash(name: str | None = None) -> str:
-    """Hash of the Python sources FMU ``name`` executes (fmus/, components/common/ and the
-    folders in SOURCES; every folder of components/ when name is None) and of pythonfmu."""
+def _bundle(name: str):
+    return bundle.collect(COMPONENTS[name][0], PROJECT_ROOT)
+
+
+def source_hash(name: str) -> str:
+    """Hash of what FMU ``name`` carries (its bundle, see fmus.bundle), its entry script and
+    the pythonfmu version: the build cache key."""
     import pythonfmu
 
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    tops = ("fmus", "components") if name is None else \
-        ("fmus", "components/common", *SOURCES.get(name, ("components",)))
-    for top in tops:
-        for path in sorted((PROJECT_ROOT / top).rglob("*.py")):
-            h.update(str(path.relative_to(PROJECT_ROOT)).encode())
-            h.update(path.read_bytes())
+    h.update(_bundle(name).digest.encode() + b"\0" + script_path(name).read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -148,15 +147,33 @@ def build_fmu(component_name: str, build_config: dict | None = None, out_dir=DEF
     cls.validate_config(cls.Config(**structural, **resolve_build(cls, stored_build)[1]))
     specs = variable_table(cls, stored_build)
     signature = table_signature(specs)
+    code = _bundle(component_name)
+    script = script_path(component_name)
+    script_module = bundle.script_module_name(component_name, code, script)
     with tempfile.TemporaryDirectory(prefix="fmubuild_") as tmp:
-        cfg_file = Path(tmp) / BUILD_CONFIG_FILE
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        package = bundle.write(code, stage)
+        staged_script = stage / f"{script_module}.py"
+        staged_script.write_text(bundle.entry_script(script.read_text(), code))
+        cfg_file = stage / BUILD_CONFIG_FILE
         cfg_file.write_text(json.dumps({"component": component_name,
                                         "class": f"{cls.__module__}.{cls.__name__}",
+                                        "bundle": code.name,
                                         "build_config": stored_build,
                                         "signature": signature}, indent=1, sort_keys=True))
         partial = out_dir / f".{path.stem}.{os.getpid()}.partial.fmu"
-        FmuBuilder.build_FMU(SCRIPTS / f"{component_name}.py", dest=partial,
-                             project_files=[cfg_file])
+        before = set(sys.modules)
+        try:
+            FmuBuilder.build_FMU(staged_script, dest=partial, project_files=[package, cfg_file])
+        finally:
+            # pythonfmu imported the staged copy to write the model description and left its
+            # folder on sys.path: forget both, so that this process loads the FMU's own copy
+            while str(stage) in sys.path:
+                sys.path.remove(str(stage))
+            for mod in set(sys.modules) - before:
+                if mod == script_module or mod == code.name or mod.startswith(code.name + "."):
+                    del sys.modules[mod]
         os.replace(partial, path)
     manifest = {
         "component": component_name,
@@ -167,6 +184,7 @@ def build_fmu(component_name: str, build_config: dict | None = None, out_dir=DEF
         "n_variables": len(specs),
         "signature": signature,
         "source_hash": source_hash(component_name),
+        "bundle": code.name,
         "built": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
     path.with_suffix(".json").write_text(json.dumps(manifest, indent=1, sort_keys=True))

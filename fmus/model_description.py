@@ -29,6 +29,7 @@ from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from components.common import Component
+from fmus.bundle import IMPORTER_REQUIREMENTS, PREFIX
 
 _TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
 _DIMENSIONLESS = ("", "1", "-")
@@ -159,12 +160,25 @@ def table_signature(specs: list[VarSpec]) -> str:
     return h.hexdigest()[:16]
 
 
+def requirements_note(module_name: str) -> str:
+    """What the FMU needs from the importer, for the modelDescription ``description``.
+    ``module_name`` is the component's module: inside an FMU, ``<bundle>.components...``."""
+    top = module_name.split(".")[0]
+    where = (f"its code is bundled in resources/{top} (package {top}: the project's components "
+             "and fmus packages)" if top.startswith(PREFIX) else
+             "its code is imported from the importer's path (not a bundled build)")
+    return (f"Self-contained pythonfmu FMU: {where}; the importer's Python needs "
+            f"{', '.join(IMPORTER_REQUIREMENTS)}.")
+
+
 def model_description_text(component_cls: type[Component], specs: list[VarSpec]) -> str:
-    """The modelDescription ``description``: component, structural configuration, timing."""
+    """The modelDescription ``description``: component, structural configuration, timing and
+    what the importer must provide."""
     doc = (component_cls.__doc__ or component_cls.__name__).strip().splitlines()[0]
     struct = ", ".join(f"{s.name}={s.start}" for s in specs if s.causality == "local")
     return (f"{component_cls.kind} ({component_cls.__module__}.{component_cls.__name__}): {doc} "
-            f"Structural configuration: {struct or 'none'}. {TIMING_NOTE}")
+            f"Structural configuration: {struct or 'none'}. {TIMING_NOTE} "
+            f"{requirements_note(component_cls.__module__)}")
 
 
 def complete_xml(root: Element, specs: list[VarSpec], supports_state: bool) -> Element:

@@ -1,4 +1,3 @@
 """FMU entry scripts, one per component: each defines one ComponentSlave subclass named like the
-FMU's model. They import the installed ``components`` and ``fmus`` packages instead of being
-bundled with copies (pythonfmu FMUs run in the importer's own Python process, where bundled
-modules of the same name from different FMUs would collide)."""
+FMU's model. The builder bundles them with the code they import (``fmus.bundle``): their
+imports of ``components`` and ``fmus`` are rewritten to the FMU's own copy."""

@@ -3,7 +3,12 @@ captures the FMU's log messages (fmi2CallbackLogger) so tests can assert on them
 
 from __future__ import annotations
 
+import hashlib
+import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,3 +92,45 @@ def session_factory():
     yield make
     for s in sessions:
         s.close()
+
+
+#: what a clean importer environment holds: the importer (fmpy), what the bundled code imports
+#: (numpy, scipy, numba) and pythonfmu; never this project
+CLEAN_PACKAGES = ("fmpy", "numpy", "scipy", "numba", "pythonfmu")
+
+
+def _clean_venv_path() -> Path:
+    from importlib.metadata import version
+
+    pins = [f"{p}=={version(p)}" for p in CLEAN_PACKAGES]
+    key = hashlib.sha256(" ".join([sys.version, *pins]).encode()).hexdigest()[:12]
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return root / "vortex-encounter" / "clean-venv" / key, pins
+
+
+@pytest.fixture(scope="session")
+def clean_venv() -> Path:
+    """A virtual environment with only CLEAN_PACKAGES (the versions of this environment, so
+    pip's cache serves them), created once under ~/.cache/vortex-encounter/clean-venv/<key>
+    (key: Python and package versions) and reused by later runs. Returns its bin folder."""
+    path, pins = _clean_venv_path()
+    if not (path / ".complete").is_file():
+        # built in place: a venv's scripts (bin/fmpy) name its absolute path
+        shutil.rmtree(path, ignore_errors=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        base = getattr(sys, "_base_executable", sys.executable)
+        subprocess.run([base, "-m", "venv", str(path)], check=True)
+        subprocess.run([str(path / "bin" / "python"), "-m", "pip", "install", "--quiet",
+                        "--disable-pip-version-check", *pins], check=True,
+                       stdout=subprocess.DEVNULL)
+        (path / ".complete").write_text(" ".join(pins) + "\n")
+    return path / "bin"
+
+
+@pytest.fixture(scope="session")
+def clean_env() -> dict:
+    """The process environment without anything that could put this project on the path."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "PYTHONSTARTUP")}
+    env["PYTHONNOUSERSITE"] = "1"
+    return env

@@ -235,8 +235,10 @@ def test_model_description(probe_fmu):
         stored = json.loads(z.read("resources/fmu_build_config.json"))
         names = z.namelist()
     assert stored["build_config"] == {"n_points": N}
-    # the script imports the installed packages: nothing of components/ or fmus/ is bundled
+    # the code is bundled under its unique name (tests/fmus/test_fmu_bundle.py), never under
+    # the names the importer's own path may provide
     assert not any(n.startswith(("resources/components", "resources/fmus")) for n in names)
+    assert f"resources/{stored['bundle']}/fmus/toy.py" in names
 
 
 def test_simulate_fmu(probe_fmu):
