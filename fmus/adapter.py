@@ -142,7 +142,7 @@ class ComponentSlave(Fmi2Slave):
         self._in_ports = [(p, sl) for p, (c, sl) in self._port_slices.items() if c == "input"]
         self._out_ports = [(p, sl) for p, (c, sl) in self._port_slices.items() if c == "output"]
 
-        self.description = model_description_text(cls, specs)
+        self.description = model_description_text(cls, build, specs)
 
     def _register(self, s: VarSpec):
         causality = {"local": Fmi2Causality.local, "parameter": Fmi2Causality.parameter,

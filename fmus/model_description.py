@@ -34,11 +34,6 @@ from fmus.bundle import IMPORTER_REQUIREMENTS, PREFIX
 _TYPES = {bool: "Boolean", int: "Integer", float: "Real", str: "String"}
 _DIMENSIONLESS = ("", "1", "-")
 
-TIMING_NOTE = (
-    "Timing (exact under a fixed-step Jacobi master): outputs read at communication point t "
-    "describe t; moving probe positions are published as the positions at t + dt (end of the "
-    "coming step) and a provider outputs, after its step, its velocity at t + dt at the probe "
-    "positions it received.")
 
 
 @dataclass(frozen=True)
@@ -171,13 +166,17 @@ def requirements_note(module_name: str) -> str:
             f"{', '.join(IMPORTER_REQUIREMENTS)}.")
 
 
-def model_description_text(component_cls: type[Component], specs: list[VarSpec]) -> str:
-    """The modelDescription ``description``: component, structural configuration, timing and
-    what the importer must provide."""
+def model_description_text(component_cls: type[Component], build_config: dict | None,
+                           specs: list[VarSpec]) -> str:
+    """The modelDescription ``description``: component, structural configuration, timing (the
+    component's ``timing_note`` for the build's start values) and what the importer must
+    provide."""
+    structural, starts = resolve_build(component_cls, build_config)
+    timing = component_cls.timing_note(component_cls.Config(**structural, **starts))
     doc = (component_cls.__doc__ or component_cls.__name__).strip().splitlines()[0]
     struct = ", ".join(f"{s.name}={s.start}" for s in specs if s.causality == "local")
     return (f"{component_cls.kind} ({component_cls.__module__}.{component_cls.__name__}): {doc} "
-            f"Structural configuration: {struct or 'none'}. {TIMING_NOTE} "
+            f"Structural configuration: {struct or 'none'}. {timing} "
             f"{requirements_note(component_cls.__module__)}")
 
 

@@ -102,6 +102,16 @@ class Component:
         raise NotImplementedError
 
     @classmethod
+    def timing_note(cls, config) -> str:
+        """When the outputs are, in words, for the FMU's model description (DESIGN.md §4:
+        "write the convention down in each FMU's description"). Components with moving probes
+        or other look-ahead outputs override it."""
+        return ("Timing (exact under a fixed-step Jacobi master): outputs read at communication "
+                "point t describe t; after the step from t to t + dt, velocities are evaluated "
+                "with this component's state at t + dt at the probe positions received at t "
+                "(wherever the consumer put them).")
+
+    @classmethod
     def validate_config(cls, config) -> None:
         """Check choices and finiteness; subclasses extend with physical ranges. Raise
         ValueError whose message names the field and the value."""

@@ -65,15 +65,15 @@ class RotorComponent(Component):
                  scalar=True, start=config.theta1c),
             Port("theta1s", 1, "input", "rad", "longitudinal cyclic: theta = ... + theta1s "
                  "sin psi", scalar=True, start=config.theta1s),
-            Port("v_wake", 3 * p, "input", "Omega R", "v(omega_W) at the probes", bsx),
-            Port("v_vortex", 3 * p, "input", "Omega R", "v(omega_V) at the probes", bsx),
+            Port("v_wake", 3 * p, "input", "OmegaR", "v(omega_W) at the probes", bsx),
+            Port("v_vortex", 3 * p, "input", "OmegaR", "v(omega_V) at the probes", bsx),
             Port("probe_x", 3 * p, "output", "R", "collocation points at t + 1.5 dt (middle "
                  "of the step that uses the answer; t + dt with probe_timing='end')", bsx),
             Port("ll_x0", 3 * q, "output", "R", "lifting-line nodes at t (now), root to tip",
                  bnx),
             Port("ll_x1", 3 * q, "output", "R", "lifting-line nodes at t + dt (predicted)",
                  bnx),
-            Port("ll_gamma", p, "output", "Omega R^2", "bound circulation of each segment at t "
+            Port("ll_gamma", p, "output", "OmegaR^2", "bound circulation of each segment at t "
                  "(about the root-to-tip blade axis, positive for positive lift)",
                  "[blade][station]"),
             Port("CT", 1, "output", "1", "thrust coefficient T / (rho A (Omega R)^2), "
@@ -262,6 +262,20 @@ class RotorComponent(Component):
             self._predict(1.5 * dt_next)
         K.blade_points(t_probe, self._ypred, self._par, self._ipar, self.r_mid, self._xcol)
         out["probe_x"][:] = self._xcol.ravel()
+
+    @classmethod
+    def timing_note(cls, config) -> str:
+        """The timing of _fill_outputs in words (probe_x depends on probe_timing)."""
+        ahead = "t + 1.5 dt" if config.probe_timing == "midstep" else "t + dt"
+        why = ("the middle of the step that will use the velocities returned for them"
+               if config.probe_timing == "midstep" else "the end of the coming step")
+        return ("Timing (exact under a fixed-step Jacobi master): outputs read at communication "
+                "point t describe t (loads and circulation with the inputs held over the step "
+                "just taken); ll_x1 is the lifting-line nodes at t + dt and probe_x the "
+                f"collocation points at {ahead} ({why}; probe_timing='{config.probe_timing}', "
+                "the start value of this FMU, 'midstep' gives t + 1.5 dt and 'end' t + dt), "
+                "predicted with the inputs held, where dt is the step just taken (before the "
+                f"first step: the parameter initial_step, start value {config.initial_step!r}).")
 
     # -- lifecycle ---------------------------------------------------------------------------
     def initialize(self, t0: float = 0.0, dt_next: float | None = None) -> None:

@@ -104,11 +104,14 @@ class VortexComponent(Component):
         L = int(config.lattice_nx) * int(config.lattice_ny) * int(config.lattice_nz)
         K = int(config.n_core_stations)
         return [
-            Port("probe_x", 3 * P, "input", "R", "A's probe positions at t + dt",
+            Port("probe_x", 3 * P, "input", "R", "probe positions of the consumer (A: "
+                 "its collocation points at t + 1.5 dt, or t + dt with its "
+                 "probe_timing='end')",
                  "[blade][station][xyz]"),
             Port("v_ext", 3 * L, "input", "OmegaR",
                  "external velocity (from W) at the exchange-lattice nodes", "[i][j][k][xyz]"),
-            Port("v_probe", 3 * P, "output", "OmegaR", "v(omega_V) at probe_x, at t + dt",
+            Port("v_probe", 3 * P, "output", "OmegaR", "v(omega_V) at probe_x with "
+                 "the state at t + dt",
                  "[blade][station][xyz]"),
             Port("v_lattice", 3 * L, "output", "OmegaR",
                  "v(omega_V) at the exchange-lattice nodes", "[i][j][k][xyz]"),

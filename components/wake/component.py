@@ -124,11 +124,14 @@ class WakeComponent(Component):
                  "[blade][node][xyz]"),
             Port("ll_gamma", p, "input", "OmegaR^2", "bound circulation of each segment at t "
                  "(from A)", "[blade][station]"),
-            Port("probe_x", 3 * p, "input", "R", "A's probe positions at t + dt",
+            Port("probe_x", 3 * p, "input", "R", "probe positions of the consumer (A: "
+                 "its collocation points at t + 1.5 dt, or t + dt with its "
+                 "probe_timing='end')",
                  "[blade][station][xyz]"),
             Port("v_ext", 3 * lat, "input", "OmegaR", "external velocity on the exchange "
                  "lattice at t (from V)", "[i][j][k][xyz]"),
-            Port("v_probe", 3 * p, "output", "OmegaR", "v(omega_W) at probe_x, at t + dt",
+            Port("v_probe", 3 * p, "output", "OmegaR", "v(omega_W) at probe_x with "
+                 "the state at t + dt",
                  "[blade][station][xyz]"),
             Port("v_lattice", 3 * lat, "output", "OmegaR", "v(omega_W) averaged over a lattice "
                  "cell around each node, at t + dt", "[i][j][k][xyz]"),
