@@ -50,17 +50,15 @@ from fmus.model_description import (
     variable_table,
 )
 from fmus.pythonfmu_compat import (
+    finalize_wrapper_before_exit,
     keep_script_namespace_alive,
     noop_get,
     noop_set,
-    preload_blas,
     resources_path,
 )
 
 __all__ = ["BUILD_CONFIG_FILE", "ComponentSlave", "VarSpec", "resolve_build", "table_signature",
            "variable_table"]
-
-preload_blas()
 
 #: file name of the build configuration inside the FMU's resources folder
 BUILD_CONFIG_FILE = "fmu_build_config.json"
@@ -93,6 +91,7 @@ class ComponentSlave(Fmi2Slave):
 
         build, stored_sig = {}, None
         res = resources_path(self.resources)
+        finalize_wrapper_before_exit(res, type(self).__name__)
         if res is not None and (res / BUILD_CONFIG_FILE).is_file():
             stored = json.loads((res / BUILD_CONFIG_FILE).read_text())
             build = stored.get("build_config", {})

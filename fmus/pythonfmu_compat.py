@@ -11,8 +11,8 @@ project compensates:
    every callback and logs it (``ComponentSlave`` in ``fmus.adapter``); a Python callback can
    only make the wrapper return fmi2OK, or fmi2Discard from ``do_step`` returning False.
 2. **Reference-count bug at instantiation** (:func:`keep_script_namespace_alive`).
-3. **Abort at process exit** when scipy's BLAS/LAPACK are first loaded inside an FMI call
-   (:func:`preload_blas`).
+3. **Abort at process exit** ("corrupted double-linked list"): pythonfmu's C library cleans up
+   in its destructor after the interpreter is gone (:func:`finalize_wrapper_before_exit`).
 4. **One getter and setter per variable.** pythonfmu registers variables with a Python getter
    and setter each (0.2–0.5 µs a value); the adapter overrides the bulk ``get_real`` /
    ``set_real`` with numpy lookups and registers no-op accessors (:func:`noop_get`,
@@ -28,6 +28,9 @@ project compensates:
 
 from __future__ import annotations
 
+import atexit
+import ctypes
+import os
 import sys
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -54,20 +57,41 @@ def keep_script_namespace_alive(cls: type) -> None:
         _SCRIPT_GLOBALS_KEEPALIVE.append(module.__dict__)
 
 
-def preload_blas() -> None:
-    """Load scipy's BLAS/LAPACK bindings now, when the FMU script is imported.
+def finalize_wrapper_before_exit(resources: Path | None, model_identifier: str) -> None:
+    """Run pythonfmu's library clean-up while Python is alive (an ``atexit`` hook), not in
+    the C library destructor after Python has gone.
 
-    Measured: when numba first loads scipy's BLAS/LAPACK bindings (scipy.libs' own libgfortran
-    and OpenBLAS) inside a pythonfmu call (e.g. fmi2ExitInitializationMode of the rotor, whose
-    kernels use them), the importer aborts at process exit with "corrupted double-linked list"
-    in libgfortran's unit clean-up (fmpy simulate of the rotor: 7 of 10 runs). Loading them
-    here avoids it (0 of 10).
+    Measured (fmpy simulate of the Rotor, 8 runs each, bundled BLAS not loaded in advance):
+    the importer aborted at exit with "corrupted double-linked list" (exit 134) in 7 of 8 runs.
+    The heap is intact at the end of the importer's script (``malloc_trim`` succeeds there) and
+    corrupt when libgfortran's destructor runs in ``_dl_fini`` (``malloc_trim`` aborts at the
+    entry of ``_gfortrani_close_units``); the only other destructor in between that touches
+    the FMU is pythonfmu's own ``onLibraryUnload`` → ``finalizePythonInterpreter`` (the binary
+    stays loaded after fmi2FreeInstance/dlclose: its helper thread holds it), which tears down
+    its ``PyState`` after the interpreter was finalised. Calling ``finalizePythonInterpreter``
+    from Python before exit: 0 of 8 aborts (then the destructor has nothing left to do).
+    Thread counts do not matter (OPENBLAS/NUMBA/OMP_NUM_THREADS=1: still 3 of 5 aborts). The
+    earlier workaround (loading scipy's BLAS before the first FMI call: 0 of 30, 20 of 20
+    without it) only moved the heap layout.
     """
-    try:
-        import scipy.linalg.cython_blas  # noqa: F401
-        import scipy.linalg.cython_lapack  # noqa: F401
-    except ImportError:  # scipy absent: numba's BLAS support is absent too
-        pass
+    if resources is None or not sys.platform.startswith("linux"):
+        return  # Windows runs the clean-up from DllMain, macOS is not built by pythonfmu 0.7
+    binary = (resources.parent / "binaries" / "linux64" / f"{model_identifier}.so").resolve()
+    if str(binary) in _FINALIZE_AT_EXIT:
+        return
+    _FINALIZE_AT_EXIT.add(str(binary))
+    atexit.register(_finalize_wrapper, str(binary))
+
+
+_FINALIZE_AT_EXIT: set[str] = set()
+
+
+def _finalize_wrapper(binary: str) -> None:
+    try:  # RTLD_NOLOAD: only the copy already loaded (its file may be deleted by now)
+        lib = ctypes.CDLL(binary, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        lib.finalizePythonInterpreter()
+    except (OSError, AttributeError):
+        pass  # not loaded (any more), or a pythonfmu without the function: nothing to do
 
 
 def noop_get():
