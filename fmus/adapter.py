@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import json
 import pickle
+import sys
 import traceback
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element
@@ -161,12 +162,30 @@ class ComponentSlave(Fmi2Slave):
             nested=False)
 
     # -- logging and failure -----------------------------------------------------------------
-    def _error(self, msg: str):
-        self.log(f"{self.instance_name} ({self._kind}): {msg}", status=Fmi2Status.error)
+    def _error(self, msg: str, status: Fmi2Status = Fmi2Status.error):
+        """Log ``msg`` through FMI and, as one line, on stderr: an importer that instantiated
+        with logging off sees it too (pythonfmu cannot return fmi2Error, see docs/fmus.md)."""
+        self.log(f"{self.instance_name} ({self._kind}): {msg}", status=status)
+        first = msg.splitlines()[0] if msg else ""
+        print(f"FMU {self.instance_name} ({self._kind}) {status.name}: {first}",
+              file=sys.stderr, flush=True)
 
     def _fail(self, msg: str):
         self._failed = msg
         self._error(msg)
+
+    def _check_parameters(self, where: str) -> None:
+        """Validate the parameters as they stand now, at the fmi2Set* that changed them (the
+        earliest call the standard allows). pythonfmu lets the call return only fmi2OK, so this
+        is a logged error; a later set before fmi2ExitInitializationMode may still cure it
+        (one range depends on another field: root_cutout >= hinge_offset), which is why the
+        component is built, and the failure made final, only at initialisation."""
+        try:
+            config = self.component_cls.Config(**self._config_values())
+            self.component_cls.validate_config(config)
+        except (ValueError, TypeError) as exc:
+            self._error(f"{where}: {exc} (the FMU will not initialise unless this is changed "
+                        "before fmi2ExitInitializationMode)")
 
     # -- the component -----------------------------------------------------------------------
     def _config_values(self) -> dict:
@@ -326,10 +345,11 @@ class ComponentSlave(Fmi2Slave):
                         f"{self._phase}; value ignored")
         return ok
 
-    def _mark_dirty(self, idx):
+    def _mark_dirty(self, idx, where: str):
         codes = self._kind_code[idx]
         if (codes == 1).any() or self._sets_field[idx].any():
             self._params_dirty = True
+            self._check_parameters(where)
         if (codes == 2).any():
             self._inputs_dirty = True
 
@@ -346,7 +366,7 @@ class ComponentSlave(Fmi2Slave):
             else:
                 self._real[pos[ok]] = vals[ok]
             if self._phase != "step":
-                self._mark_dirty(idx[ok])
+                self._mark_dirty(idx[ok], "fmi2SetReal")
         except Exception as exc:
             self._error(f"fmi2SetReal: {exc!r}")
 
@@ -370,7 +390,7 @@ class ComponentSlave(Fmi2Slave):
                 if good:
                     self._other[vr] = conv(value)
             if self._phase != "step":
-                self._mark_dirty(idx[ok])
+                self._mark_dirty(idx[ok], f"fmi2Set{vtype}")
         except Exception as exc:
             self._error(f"fmi2Set{vtype}: {exc!r}")
 

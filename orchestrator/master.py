@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from components.common import ComponentError
+from orchestrator.errors import UsageError
 from orchestrator.graph import Connection
 
 #: initialisation order by kind (providers of probe positions first)
@@ -173,6 +174,53 @@ class FmiLog:
         return " | ".join(m[3] for m in sel[-n:])
 
 
+class FmuLoadError(UsageError):
+    """An FMU that cannot be used: missing, not an FMU archive, no co-simulation interface or
+    no binary for this platform, or refused at instantiation. One line naming the file."""
+
+
+def read_fmu(fmu_path) -> object:
+    """The model description of the co-simulation FMU at ``fmu_path``, or FmuLoadError."""
+    import platform
+    import zipfile
+
+    from fmpy import read_model_description
+
+    path = Path(fmu_path)
+    if not path.is_file():
+        raise FmuLoadError(f"FMU {path}: no such file (the FMUs are built by "
+                           "`encounter build-fmus`)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise FmuLoadError(f"FMU {path}: not an FMU (zip archive) or corrupted: {exc}") from None
+    if bad is not None:
+        raise FmuLoadError(f"FMU {path}: corrupted archive (bad CRC in {bad})")
+    if "modelDescription.xml" not in names:
+        raise FmuLoadError(f"FMU {path}: not an FMU: no modelDescription.xml in the archive")
+    try:
+        md = read_model_description(str(path))
+    except Exception as exc:  # fmpy raises bare Exceptions for malformed XML
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        detail = " ".join(lines[:3]) if lines else type(exc).__name__
+        raise FmuLoadError(f"FMU {path}: unreadable model description: {detail}") from None
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise FmuLoadError(f"FMU {path}: not an FMI 2.0 co-simulation FMU (fmiVersion "
+                           f"{md.fmiVersion}, co-simulation "
+                           f"{'yes' if md.coSimulation else 'no'}); this orchestrator runs "
+                           "FMI 2.0 co-simulation FMUs")
+    if platform.system() == "Linux":
+        binary = f"binaries/linux64/{md.coSimulation.modelIdentifier}.so"
+        if binary not in names:
+            have = sorted({n.split("/")[1] for n in names
+                           if n.startswith("binaries/") and n.count("/") >= 2})
+            raise FmuLoadError(f"FMU {path}: no binary for this platform ({binary} is "
+                               f"missing; it has {', '.join(have) or 'no binaries'})")
+    return md
+
+
 _EXTRACTED: dict[str, str] = {}
 
 
@@ -196,7 +244,7 @@ class FmiNode(NodeRuntime):
 
     def __init__(self, name: str, fmu_path: str | Path, parameters: dict | None = None,
                  log: FmiLog | None = None):
-        from fmpy import calloc, free, read_model_description
+        from fmpy import calloc, free
         from fmpy.fmi2 import (
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
@@ -206,7 +254,7 @@ class FmiNode(NodeRuntime):
         )
 
         self.fmu_path = str(fmu_path)
-        md = read_model_description(self.fmu_path)
+        md = read_fmu(self.fmu_path)
         self.model_description = md
         self.vars = {v.name: v for v in md.modelVariables}
         kind = _kind_of(md)
@@ -227,7 +275,12 @@ class FmiNode(NodeRuntime):
         self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
                                modelIdentifier=md.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:  # fmpy: "Failed to instantiate model"
+            detail = self.log.last(name, 1).splitlines()[0] if self.log.messages else ""
+            raise FmuLoadError(f"FMU {self.fmu_path} ({name}): {exc}"
+                               + (f": {detail}" if detail else "")) from None
         self.parameters = dict(parameters or {})
         self._apply_parameters(self.parameters)
 

@@ -139,7 +139,7 @@ class Component:
             if not np.all(np.isfinite(arr)):
                 bad = int(np.flatnonzero(~np.isfinite(arr))[0])
                 raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: input {name}[{bad + 1}]"
-                                     f" = {arr[bad]!r} is not finite")
+                                     f" = {float(arr[bad])!r} is not finite")
 
 
 def config_fields(config_cls) -> list[dataclasses.Field]:
