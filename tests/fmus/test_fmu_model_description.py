@@ -69,3 +69,12 @@ def test_connected_ports_share_units(fmu_dir):
     assert units["Rotor"]["probe_x"] == units["Wake"]["probe_x"] == "R"
     spellings = {u for table in units.values() for u in table.values() if u}
     assert len({u.replace(" ", "") for u in spellings}) == len(spellings), spellings
+
+
+@pytest.mark.parametrize("name", ["Rotor", "Wake", "Vortex"])
+def test_fmpy_validate_finds_no_problem(name, fmu_dir):
+    # fmpy's schema, structure (InitialUnknowns, which pythonfmu leaves out) and unit checks
+    from fmpy.validation import validate_fmu
+
+    _component(name)
+    assert validate_fmu(str(build_fmu(name, SMALL_BUILD, fmu_dir))) == []
