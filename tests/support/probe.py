@@ -118,11 +118,11 @@ class ProbeComponent(Component):
 
 
 def register() -> None:
-    """Make ``fmus.build`` know the Probe FMU (component, sources for the cache key, script)."""
+    """Make ``fmus.build`` know the Probe FMU (its component and its script; the bundle, and so
+    the cache key, follow the component's module, fmus.bundle)."""
     from pathlib import Path
 
     from fmus import build
 
     build.COMPONENTS["Probe"] = ("support.probe", "ProbeComponent")
-    build.SOURCES["Probe"] = ("tests/support",)
     build.SCRIPT_FILES["Probe"] = Path(__file__).with_name("Probe.py")
