@@ -67,13 +67,13 @@ def main() -> None:
               f"({wall / base:6.1f} x frozen; {wall * 72:5.2f} s a revolution)")
     comp = VortexComponent(VortexConfig(frozen=False, mu=0.05))
     comp.initialize(0.0)
-    solver = comp.solver
+    solver, reference = comp.solver, comp.reference
     delta = np.random.default_rng(0).normal(size=(3, *comp.grid.shape)) * 1e-3
     shift = iter(np.arange(1, 10_000) * 1e-4)
     print(f"  velocity of delta (free-space solve):       "
-          f"{timed(lambda: solver.perturbation_velocity(delta)) * 1e3:7.2f} ms")
+          f"{timed(lambda: solver.induced(delta)) * 1e3:7.2f} ms")
     print(f"  undisturbed vortex for a moved axis:        "
-          f"{timed(lambda: solver.v0(np.array([0.0, 0.0, next(shift)]))) * 1e3:7.2f} ms")
+          f"{timed(lambda: reference.v0(np.array([0.0, 0.0, next(shift)]))) * 1e3:7.2f} ms")
     print(f"  core centres at 3 stations:                 "
           f"{timed(comp.core_centres) * 1e3:7.2f} ms")
 

@@ -37,8 +37,20 @@ import numpy as np
 
 from components.common import Component, ComponentError, Port, param
 from components.vortex import profiles
-from components.vortex.perturbation import PerturbationSolver, core_centre, unit
+from components.vortex.perturbation import (
+    PerturbationResponse,
+    ReferenceVortex,
+    core_centre,
+    unit,
+)
 from components.vtm.grid import ExchangeLatticeConfig, Grid
+from components.vtm.solver import (
+    COUPLINGS,
+    STRETCHING,
+    SolverOptions,
+    VorticitySolver,
+    validate_options,
+)
 from components.vtm.transport import LIMITERS
 
 SENSES = {"positive": 1, "negative": -1}
@@ -81,6 +93,11 @@ class VortexConfig(ExchangeLatticeConfig):
     limiter: str = param("superbee", "1", "WAF flux limiter (components.vtm.transport)",
                          choices=tuple(LIMITERS))
     cfl: float = param(0.8, "1", "largest Courant number of a transport sub-step, (0, 1]")
+    stretching: str = param("gradient", "", "stretching term of the perturbation's "
+                            "transport, as W's (components/vtm/solver.py; the choice measured "
+                            "in docs/vortex.md)", choices=STRETCHING)
+    coupling: str = param("extrapolated", "", "second-order omega -> v coupling of a sub-step, "
+                          "as W's (components/vtm/solver.py)", choices=COUPLINGS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
@@ -144,8 +161,7 @@ class VortexComponent(Component):
                              f"{span.tolist()} R is smaller than the core window plus two cells "
                              f"on each side ({need:.3g} R; rc={config.rc}, core_window="
                              f"{config.core_window})")
-        if not (0 < config.cfl <= 1):
-            raise ValueError(f"{k}.validate_config: cfl={config.cfl!r} must be in (0, 1]")
+        validate_options(cls.solver_options(config), f"{k}.validate_config")
         if config.snapshot_every < 0:
             raise ValueError(f"{k}.validate_config: snapshot_every={config.snapshot_every!r} "
                              f"must be >= 0")
@@ -159,6 +175,14 @@ class VortexComponent(Component):
         if not config.lattice_spacing > 0:
             raise ValueError(f"{k}.validate_config: lattice_spacing={config.lattice_spacing!r} "
                              f"must be positive")
+
+    @staticmethod
+    def solver_options(config: VortexConfig) -> SolverOptions:
+        """V's configuration of the shared vorticity solver: the reference vortex's response as
+        source, no projection (delta is open at the grid ends, docs/vortex.md)."""
+        return SolverOptions(limiter=config.limiter, cfl=config.cfl,
+                             stretching=config.stretching, coupling=config.coupling,
+                             source="perturbation", project_interval=0.0)
 
     # -- construction ------------------------------------------------------------------------
     def __init__(self, config: VortexConfig | None = None):
@@ -184,7 +208,12 @@ class VortexComponent(Component):
         lo, hi = self.grid.lower[self.station_axis], self.grid.upper[self.station_axis]
         K = int(c.n_core_stations)
         self.stations = lo + (hi - lo) * (np.arange(K) + 1.0) / (K + 1.0)
-        self.solver: PerturbationSolver | None = None
+        self.solver: VorticitySolver | None = None
+        self.reference: ReferenceVortex | None = None
+        #: skip the arithmetic when delta = 0 and u' = 0 (the exact steady state of Eq. (P),
+        #: components/vortex/perturbation.py); tests switch it off to show that the discrete
+        #: scheme itself keeps delta = 0
+        self.steady_shortcut = True
         self.t = 0.0
         self.delta: np.ndarray | None = None
         self.offset = np.zeros(3)
@@ -212,15 +241,10 @@ class VortexComponent(Component):
         return p[None, :] + s[:, None] * self.axis[None, :]
 
     # -- lifecycle ---------------------------------------------------------------------------
-    def _build_solver(self) -> PerturbationSolver:
-        from components.vtm.transport import VorticityTransport
-        from components.vtm.velocity import FreeSpaceVelocity
-
+    def _build_solver(self) -> None:
         # zero inflow ghosts for delta: the total vorticity entering is omega0 (undisturbed)
-        transport = VorticityTransport(self.grid, self.config.limiter, self.config.cfl,
-                                       boundary="zero")
-        return PerturbationSolver(self.grid, self.profile, self.s, self.axis, transport,
-                                  FreeSpaceVelocity(self.grid))
+        self.solver = VorticitySolver(self.grid, self.solver_options(self.config), self.kind)
+        self.reference = ReferenceVortex(self.grid, self.profile, self.s, self.axis)
 
     def initialize(self, t0: float = 0.0) -> None:
         self.t = float(t0)
@@ -229,7 +253,8 @@ class VortexComponent(Component):
         self.offset = np.zeros(3)
         if not self.config.frozen:
             if self.solver is None:
-                self.solver = self._build_solver()
+                self._build_solver()
+            self.solver.reset(self.t)
             self.delta = self.grid.zeros()
         self._v_delta = None
         self.core_guess = self.undisturbed_core(self.t)
@@ -249,10 +274,7 @@ class VortexComponent(Component):
                 u_ext = u_ext - u_ref[:, None, None, None]
             # the reference axis passes through p(t) = p(t_n) + (drift + u_ref)(t - t_n)
             p_start = self.axis_point(float(t)) - (self.drift + u_ref) * float(t)
-            # v(delta) of the outputs at t is that of the delta the step starts from
-            self.delta, n = self.solver.advance(self.delta, u_ext, p_start, self.drift + u_ref,
-                                                float(t), float(dt), self.config.mu,
-                                                v_delta=self._v_delta)
+            n = self._advance(u_ext, p_start, self.drift + u_ref, float(t), float(dt))
             self.offset = self.offset + u_ref * float(dt)
             self.n_substeps += n
             self._v_delta = None
@@ -269,6 +291,20 @@ class VortexComponent(Component):
             os.makedirs(c.snapshot_dir, exist_ok=True)
             self.snapshot(os.path.join(c.snapshot_dir, f"vortex_{self.step_count:06d}.vti"))
 
+    def _advance(self, u_ext, p_start, motion, t: float, dt: float) -> int:
+        """delta from t to t + dt by the shared solver; the number of sub-steps."""
+        if self.steady_shortcut and not np.any(self.delta) and (u_ext is None or not np.any(u_ext)):
+            return 1  # exact steady state of Eq. (P): nothing transported, no source
+        hook = PerturbationResponse(self.reference, p_start, motion, t)
+        # v(delta) of the outputs at t is that of the delta the step starts from
+        try:
+            _, n = self.solver.advance(self.delta, t, dt, uniform=(-self.config.mu, 0.0, 0.0),
+                                       external=u_ext, background=hook.background, hook=hook,
+                                       v_induced=self._v_delta)
+        except ComponentError as err:
+            raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}") from err
+        return n
+
     def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:
         """Velocity of the reference vortex over the coming step. reference_motion = 'ends':
         the mean of the external velocity u_ext (3, nx, ny, nz) over the two ends of the core
@@ -278,7 +314,7 @@ class VortexComponent(Component):
         weights. Zero if there is no external velocity or the reference is 'fixed'."""
         if u_ext is None or self.config.reference_motion == "fixed":
             return np.zeros(3)
-        weights = self.solver.end_weights(self.axis_point(self.t),
+        weights = self.reference.end_weights(self.axis_point(self.t),
                                           self.config.core_window * self.config.rc)
         u = np.einsum("cijk,ijk->c", u_ext, weights) / float(weights.sum())
         return u - (u @ self.axis) * self.axis
@@ -320,7 +356,7 @@ class VortexComponent(Component):
         from components.vtm.biot_savart import velocity_at
 
         if self._v_delta is None:
-            self._v_delta = self.solver.perturbation_velocity(self.delta)
+            self._v_delta = self.solver.induced(self.delta)
         return v + velocity_at(self._v_delta, self.delta, self.grid, pts)
 
     def core_centres(self) -> np.ndarray:
@@ -333,7 +369,7 @@ class VortexComponent(Component):
         g = self.grid
         d = self.station_axis
         a, b = self.transverse
-        w_axial = np.moveaxis(self.solver.omega0(self.axis_point(self.t))[d] + self.delta[d],
+        w_axial = np.moveaxis(self.reference.omega0(self.axis_point(self.t))[d] + self.delta[d],
                               d, 0)  # (n_d, n_a, n_b)
         c_d, c_a, c_b = g.axis_centres(d), g.axis_centres(a), g.axis_centres(b)
         window = self.config.core_window * self.config.rc
@@ -368,6 +404,7 @@ class VortexComponent(Component):
             "step_count": self.step_count,
             "delta": None if self.delta is None else self.delta.copy(),
             "offset": self.offset.copy(),
+            "solver": None if self.solver is None else self.solver.get_state(),
             "core_guess": self.core_guess.copy(),
             "outputs": {k: v.copy() for k, v in self.outputs.items()},
             "initialized": self._initialized,
@@ -381,7 +418,9 @@ class VortexComponent(Component):
         self.offset = np.array(state.get("offset", np.zeros(3)), dtype=float)
         self._v_delta = None
         if self.delta is not None and self.solver is None:
-            self.solver = self._build_solver()
+            self._build_solver()
+        if self.solver is not None and state.get("solver") is not None:
+            self.solver.set_state(state["solver"])
         self.core_guess = np.array(state["core_guess"], dtype=float).reshape(-1, 3)
         for k, v in state["outputs"].items():
             self.outputs[k][:] = v
@@ -393,8 +432,8 @@ class VortexComponent(Component):
 
         pts = np.moveaxis(self.grid.centres(), 0, -1).reshape(-1, 3)
         p = self.axis_point(self.t)
-        if self.solver is not None:
-            w0 = self.solver.omega0(p)  # cell averages, consistent with delta
+        if self.reference is not None:
+            w0 = self.reference.omega0(p)  # cell averages, consistent with delta
         else:
             w0 = profiles.vortex_vorticity(pts, self.profile, self.s, p, self.axis)
             w0 = np.ascontiguousarray(w0.T.reshape(3, *self.grid.shape))

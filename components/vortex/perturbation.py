@@ -18,24 +18,25 @@ approximation,
     d delta/dt + u . grad delta - delta . grad u = Q,
     Q = -(u' . grad omega0 - omega0 . grad u')                                      (P)
 
-The left side is Eq. 15 for delta under the full velocity u: it is solved by the wake's
-transport (Toro's WAF, the same code as W, another configuration) with zero ghost vorticity on
-inflow faces, i.e. the vortex enters V's grid undisturbed. The source Q is the linear response
-of the undisturbed vortex to the velocity it does not induce itself; it vanishes identically when
-u' = 0, so the undisturbed vortex is an exact steady state of the discrete scheme and is never
-diffused by the transport (its 3-cell core at h = 0.15 would be, within a few revolutions).
+The left side is Eq. 15 for delta under the full velocity u: it is solved by the shared vorticity
+solver (components/vtm/solver.py; V's configuration: VortexComponent.solver_options), the same
+code and the same sub-step loop as W, with zero ghost vorticity on inflow faces, i.e. the vortex
+enters V's grid undisturbed. V supplies only its hooks: the background velocity v0 about the
+moving reference axis and the source Q (ReferenceVortex, PerturbationResponse). The source Q is
+the linear response of the undisturbed vortex to the velocity it does not induce itself; it
+vanishes identically when u' = 0, so the undisturbed vortex is an exact steady state of the
+discrete scheme and is never diffused by the transport (its 3-cell core at h = 0.15 would be,
+within a few revolutions).
 Discretisation: delta holds cell averages, like every finite-volume field of W. omega0 enters as
 exact cell averages (Gauss quadrature of the analytic profile), and its gradient in Q as
 differences of exact face averages (the divergence theorem makes that the exact cell average of
 grad omega0), so the first moment of the source, which is what moves the core centroid, is that
 of the continuous field even though the core spans only three cells at h = 0.15. The gradient of
-u' is taken by central differences. Each sub-step is a midpoint predictor-corrector: half a
-sub-step with u' frozen at its start, v(delta) recomputed from that half-step state, then the
-full sub-step with the mid-step u'; inside both, the source is Strang-split around one transport
-step of W's solver (velocity frozen over it, as W assumes). Without the predictor v(delta) lags
-delta by a sub-step, and the swirl of v0 (angular rate 0.26 in the core) rotates the freshly
-displaced core before v(delta) answers: in a cross-flow the core then drifts sideways at ~12 % of
-the cross-flow speed (measured, docs/vortex.md); with it, under 2 %.
+u' is taken by central differences. The solver's sub-step takes v(delta) at mid-sub-step (second
+order in the omega -> v coupling): with v(delta) lagging by a sub-step, the swirl of v0 (angular
+rate 0.26 in the core) rotates the freshly displaced core before v(delta) answers, and in a
+cross-flow the core drifts sideways at ~12 % of the cross-flow speed (measured, docs/vortex.md);
+with the mid-step velocity, under 2 %.
 
 Truncation (DESIGN.md section 1): v0 is exact everywhere, so the ln r growth of the circulation
 is never cut in the velocity. What is truncated is the response: only the part of omega0 inside
@@ -145,32 +146,22 @@ def central_gradient_along(field: np.ndarray, axis: np.ndarray, h: float) -> np.
     return out
 
 
-class PerturbationSolver:
-    """Evolves delta = omega_V - omega0 on V's grid by Eq. (P), reusing W's transport and
-    free-space velocity solver.
+class ReferenceVortex:
+    """The undisturbed vortex omega0 on V's grid and its response source Q of Eq. (P): V's hook
+    into the shared vorticity solver (components/vtm/solver.py), which does the rest.
 
     grid: components.vtm.grid.Grid (V's own, coarser, configuration)
     profile: a components.vortex.profiles profile (rc, vc, vorticity(r), ...)
     sense: +1 (positive) or -1 (negative); vorticity vector is -sense * axis
-    transport: components.vtm.transport.VorticityTransport on the same grid, built with a zero
-        ghost provider (the vortex enters undisturbed)
-    velocity_solver: components.vtm.velocity.FreeSpaceVelocity on the same grid
     """
 
-    def __init__(self, grid, profile, sense: int, axis: np.ndarray, transport, velocity_solver,
-                 nq: int = 4, midpoint: bool = True):
+    def __init__(self, grid, profile, sense: int, axis: np.ndarray, nq: int = 4):
         self.grid = grid
         self.profile = profile
         self.sense = int(sense)
         self.axis = unit(axis)
-        self.transport = transport
-        self.velocity_solver = velocity_solver
         self.centres = np.moveaxis(grid.centres(), 0, -1)  # (nx, ny, nz, 3)
         self.nq = int(nq)
-        self.midpoint = bool(midpoint)
-        #: skip the arithmetic when delta = 0 and u' = 0 (the exact steady state of (P));
-        #: tests switch it off to show that the discrete scheme itself keeps delta = 0
-        self.steady_shortcut = True
         self._cache: OrderedDict = OrderedDict()
 
     # -- the undisturbed vortex on the grid ---------------------------------------------------
@@ -262,65 +253,28 @@ class PerturbationSolver:
         q += np.einsum("c,ijk->cijk", self.axis, self.sense * adv)
         return q
 
-    # -- evolution ----------------------------------------------------------------------------
-    def perturbation_velocity(self, delta: np.ndarray) -> np.ndarray:
-        if not np.any(delta):
-            return np.zeros_like(delta)
-        return self.velocity_solver.velocity(delta)
+class PerturbationResponse:
+    """The source hook of V (components/vtm/solver.py SourceHook): over the part [a, b] of the
+    step starting at t, delta += (b - a) Q(u', p), Q evaluated with the reference axis where it
+    is at the sub-step's end on that side (p(t + a) before the transport, p(t + b) after it),
+    which is the Strang splitting S(h/2) T(h) S(h/2)."""
 
-    def _convecting(self, axis_point, u_prime, mu):
-        vel = self.v0(axis_point) + u_prime
-        vel[0] -= mu
-        return vel
+    needs_velocity = True
 
-    def _split_step(self, delta, vel, u_prime, p0, p1, h):
-        """Strang splitting of the source around one transport step over h (velocity frozen
-        over the step, as W's transport assumes); delta is updated in place."""
-        delta += 0.5 * h * self.source(u_prime, p0)
-        self.transport.step(delta, vel, h)
-        delta += 0.5 * h * self.source(u_prime, p1)
-        return delta
+    def __init__(self, reference: ReferenceVortex, axis_point0: np.ndarray, drift: np.ndarray,
+                 t: float):
+        self.reference, self.axis_point0, self.drift, self.t = reference, axis_point0, drift, t
 
-    def advance(self, delta: np.ndarray, u_ext: np.ndarray | None, axis_point0: np.ndarray,
-                drift: np.ndarray, t: float, dt: float, mu: float,
-                v_delta: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-        """Advance delta from t to t + dt with CFL-limited sub-steps.
+    def axis_point(self, e: float) -> np.ndarray:
+        return self.axis_point0 + self.drift * (self.t + e)
 
-        u_ext: external velocity on the grid (3, nx, ny, nz) or None; held over the step.
-        axis_point0, drift: the undisturbed axis passes through axis_point0 + drift * t.
-        v_delta: v(delta) of the given delta if the caller has it (it is not modified), else
-            it is computed: one free-space solve of the three of a sub-step.
-        Returns (delta at t + dt, number of sub-steps).
-        """
-        t_end = t + dt
-        n_sub = 0
-        delta = np.ascontiguousarray(delta, dtype=np.float64)
-        while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-            p = axis_point0 + drift * t
-            if v_delta is not None and n_sub == 0:
-                v_d = v_delta
-            else:
-                v_d = self.perturbation_velocity(delta)
-            u_prime = v_d if u_ext is None else v_d + u_ext
-            if self.steady_shortcut and not np.any(delta) and not np.any(u_prime):
-                # exact steady state of (P): zero transported and zero source, to the end
-                return delta, n_sub + 1
-            vel = self._convecting(p, u_prime, mu)
-            h_sub = min(self.transport.max_stable_dt(vel), t_end - t)
-            p1 = axis_point0 + drift * (t + h_sub)
-            if self.midpoint:
-                # predictor: half a sub-step with u' frozen at t, then u' at mid-step, so that
-                # v(delta) keeps pace with delta (frozen at t, the swirl of v0 would rotate the
-                # newly displaced core by Omega_core dt/2 before v(delta) answers)
-                pm = axis_point0 + drift * (t + 0.5 * h_sub)
-                half = self._split_step(delta.copy(), vel, u_prime, p, pm, 0.5 * h_sub)
-                v_d = self.perturbation_velocity(half)
-                u_prime = v_d if u_ext is None else v_d + u_ext
-                vel = self._convecting(pm, u_prime, mu)
-            delta = self._split_step(delta, vel, u_prime, p, p1, h_sub)
-            t += h_sub
-            n_sub += 1
-        return delta, n_sub
+    def background(self, s: float) -> np.ndarray:
+        """v0 at the cell centres at time s (a read-only view), the solver's background."""
+        return self.reference._undisturbed(self.axis_point0 + self.drift * s)["v0"]
+
+    def add(self, delta, a, b, u_prime, side, trial) -> None:
+        delta += (b - a) * self.reference.source(u_prime, self.axis_point(a if side == "before"
+                                                                         else b))
 
 
 def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: float, guess,

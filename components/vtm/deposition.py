@@ -397,7 +397,9 @@ class BladeSource:
         return x0, x1, gamma
 
     def deposit_part(self, omega: np.ndarray, x0, x1, gamma, s0: float = 0.0,
-                     s1: float = 1.0) -> DepositStats:
+                     s1: float = 1.0, record: bool = True) -> DepositStats:
+        """Deposit the part [s0, s1] of the step; record=False leaves ``stats`` alone (a trial
+        deposit into a field that is thrown away)."""
         x0, x1, gamma = self._shape(x0, x1, gamma)
         a, b, g = trailed_filaments(x0, x1, gamma, s0, s1)
         if s0 == 0.0:
@@ -406,7 +408,8 @@ class BladeSource:
             b = np.concatenate([b, sb])
             g = np.concatenate([g, sg])
         st = deposit_filaments(omega, self.grid, a, b, g, self.max_piece, self.kernel)
-        self.stats.add(st)
+        if record:
+            self.stats.add(st)
         return st
 
     def end_step(self, gamma) -> None:

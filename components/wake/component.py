@@ -12,17 +12,18 @@
 - Transport: WAF advection + stretching (components/vtm/transport.py), zero vorticity entering
   through inflow faces, zero-gradient outflow (vorticity leaves the grid).
 
-One communication step [t, t + dt] (do_step):
+One communication step [t, t + dt] (do_step) is one call of the shared solver
+(components/vtm/solver.py, W's configuration: ``solver_options``):
 
 1. The step is cut into n equal sub-steps with Courant number <= cfl in every direction, n
    re-evaluated after every sub-step from the current velocity (n <= max_substeps, else
-   ComponentError). The velocity is recomputed every sub-step (one free-space solve each), since
-   the freshly trailed tip vortices move the fastest vorticity in the grid.
-2. Each sub-step [s0, s1] (fractions of dt): one transport step S(dt/2) A(dt) S(dt/2) with
-   v = -mu x + v(omega_W) [+ v_ext] of the current omega, then deposit the trailed vorticity of
-   the part [s0, s1] of every node's path (and, in the first sub-step, the shed vorticity at
-   x0). Deposited vorticity starts moving one sub-step late; the position error is at most
-   cfl h, below the 2-4 cell width of the deposit. The deposit is discretely solenoidal (see
+   ComponentError). The velocity is recomputed every sub-step, since the freshly trailed tip
+   vortices move the fastest vorticity in the grid.
+2. Each sub-step [s0, s1] (fractions of dt): deposit the trailed vorticity of the first half
+   [s0, sm] of every node's path (and, in the first sub-step, the shed vorticity at x0), one
+   transport step S(h/2) A(h) S(h/2) with v = -mu x + v(omega_W) [+ v_ext], v(omega_W) taken at
+   mid-sub-step (a predictor, or extrapolated: second order in the omega -> v coupling), then
+   deposit the second half [sm, s1]. The deposit is discretely solenoidal (see
    components/vtm/deposition.py) with deposit_kernel="solenoidal", which the transport's
    conservative stretching needs; the default is CIC with the gradient stretching (narrower,
    see docs/wake.md "Forward flight"). Every project_interval of time omega is replaced by
@@ -53,11 +54,14 @@ from components.vtm.biot_savart import velocity_at
 from components.vtm.deposition import KERNELS, BladeSource
 from components.vtm.grid import ExchangeLatticeConfig, Grid
 from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
-from components.vtm.transport import LIMITERS, VorticityTransport
-from components.vtm.velocity import FreeSpaceVelocity
-
-#: stretching forms of the transport (components/vtm/transport.py)
-STRETCHING = ("gradient", "conservative")
+from components.vtm.solver import (
+    COUPLINGS,
+    STRETCHING,
+    SolverOptions,
+    VorticitySolver,
+    validate_options,
+)
+from components.vtm.transport import LIMITERS
 
 #: the rotor disc W must contain: hub at the origin, radius 1 (lengths by R), in the plane z = 0
 DISC_RADIUS = 1.0
@@ -95,6 +99,9 @@ class WakeConfig(ExchangeLatticeConfig):
                                     "end of the step that reaches every multiple of this time "
                                     "(default half a revolution; 0 = never)")
     max_substeps: int = param(64, "1", "most CFL sub-steps allowed in one communication step")
+    coupling: str = param("extrapolated", "", "second-order omega -> v coupling of a sub-step "
+                          "(components/vtm/solver.py): 'midpoint' predictor or 'extrapolated' "
+                          "from the two previous sub-steps", choices=COUPLINGS)
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
     deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
                                 "(see components/vtm/deposition.py)", choices=KERNELS)
@@ -156,13 +163,7 @@ class WakeComponent(Component):
             if v < 2:
                 raise ValueError(f"{k}: {name}={v!r}: the lattice needs at least 2 nodes in "
                                  "each direction")
-        if not (0.0 < config.cfl <= 1.0):
-            raise ValueError(f"{k}: cfl={config.cfl!r} must lie in (0, 1]")
-        if config.max_substeps < 1:
-            raise ValueError(f"{k}: max_substeps={config.max_substeps!r} must be >= 1")
-        if not (np.isfinite(config.project_interval) and config.project_interval >= 0):
-            raise ValueError(f"{k}: project_interval={config.project_interval!r} must be finite "
-                             "and >= 0")
+        validate_options(cls.solver_options(config), k)
         if config.snapshot_every < 0:
             raise ValueError(f"{k}: snapshot_every={config.snapshot_every!r} must be >= 0")
         if not (0.0 < config.deposit_piece <= 0.5):
@@ -199,6 +200,15 @@ class WakeComponent(Component):
                         f"{lat_lo[axis]!r}, lattice_n{name}={lat_n[axis]!r}) and the centres "
                         f"[{c_lo:.6g}, {c_hi:.6g}]")
 
+    @staticmethod
+    def solver_options(config: WakeConfig) -> SolverOptions:
+        """W's configuration of the shared vorticity solver: the blades' deposit as source."""
+        return SolverOptions(limiter=config.limiter, cfl=config.cfl,
+                             stretching=config.stretching, coupling=config.coupling,
+                             source=f"deposit:{config.deposit_kernel}",
+                             project_interval=config.project_interval,
+                             max_substeps=config.max_substeps)
+
     # -- construction ------------------------------------------------------------------------
     def __init__(self, config: WakeConfig | None = None):
         super().__init__(config if config is not None else WakeConfig())
@@ -206,9 +216,7 @@ class WakeComponent(Component):
         self.grid = Grid((c.grid_x0, c.grid_y0, c.grid_z0), c.grid_h,
                          (c.grid_nx, c.grid_ny, c.grid_nz))
         self.lattice = c.exchange_lattice()
-        self.solver = FreeSpaceVelocity(self.grid)
-        self.transport = VorticityTransport(self.grid, c.limiter, c.cfl, "zero",
-                                            stretching=c.stretching)
+        self.solver = VorticitySolver(self.grid, self.solver_options(c), self.kind)
         self.source = BladeSource(self.grid, c.n_blades, c.n_stations, c.deposit_piece,
                                   c.deposit_kernel)
         self.omega = self.grid.zeros()
@@ -216,7 +224,6 @@ class WakeComponent(Component):
         self.step_count = 0
         self._vel_w: np.ndarray | None = None
         self._x1_prev: np.ndarray | None = None
-        self._next_project = 0.0
         self.diagnostics: dict[str, float] = {}
         self._reset_diagnostics()
 
@@ -229,7 +236,7 @@ class WakeComponent(Component):
     def velocity_field(self) -> np.ndarray:
         """v(omega_W) at the cell centres, (3, nx, ny, nz), for the current omega (cached)."""
         if self._vel_w is None:
-            self._vel_w = self.solver.velocity(self.omega)
+            self._vel_w = self.solver.induced(self.omega)
         return self._vel_w
 
     def induced_velocity(self, points: np.ndarray) -> np.ndarray:
@@ -252,7 +259,7 @@ class WakeComponent(Component):
         self.step_count = 0
         self._vel_w = None
         self._x1_prev = None
-        self._next_project = self.time + self.config.project_interval
+        self.solver.reset(self.time)
         self._reset_diagnostics()
         self._update_outputs(self.time)
 
@@ -269,50 +276,17 @@ class WakeComponent(Component):
             gap = float(np.max(np.abs(x0 - self._x1_prev)))
             self.diagnostics["closure_gap"] = max(self.diagnostics["closure_gap"], gap)
         v_ext = self.external_velocity_field() if c.convect_by_external else None
-
-        elapsed, n_sub = 0.0, 0
-        while True:
-            remaining = dt - elapsed
-            vel = self.velocity_field.copy()
-            vel[0] -= c.mu
-            if v_ext is not None:
-                vel += v_ext
-            try:
-                m = self.transport.substeps(vel, remaining)
-            except ComponentError as err:
-                raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}") from err
-            if n_sub + m > c.max_substeps:
-                raise ComponentError(
-                    f"{self.kind}.do_step at t={t:.6g}: dt={dt:.6g} needs at least {n_sub + m} "
-                    f"CFL sub-steps (max |v| = {np.max(np.abs(vel)):.4g}, cfl={c.cfl}), more "
-                    f"than max_substeps={c.max_substeps}")
-            last = m == 1
-            dts = remaining if last else remaining / m
-            try:
-                # S(dt/2) A(dt) S(dt/2) with the full velocity; dts is within the CFL limit, so
-                # this is a single transport sub-step
-                self.transport.step(self.omega, vel, dts)
-            except ComponentError as err:
-                raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}") from err
-            s0 = elapsed / dt
-            elapsed = dt if last else elapsed + dts
-            s1 = 1.0 if last else elapsed / dt
-            self.source.deposit_part(self.omega, x0, x1, gamma, s0, s1)
-            self._vel_w = None
-            n_sub += 1
-            if last:
-                break
+        hook = _BladeDeposit(self.source, x0, x1, gamma, dt)
+        try:
+            _, n_sub = self.solver.advance(self.omega, t, dt, uniform=(-c.mu, 0.0, 0.0),
+                                           external=v_ext, hook=hook, v_induced=self._vel_w)
+        except ComponentError as err:
+            raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}") from err
+        self._vel_w = None
         self.source.end_step(gamma)
         self._x1_prev = x1
         self.time = t + dt
         self.step_count += 1
-        if c.project_interval > 0 and self.time >= self._next_project - 1e-9 * dt:
-            # the non-solenoidal part induces no velocity but is stretched like vorticity
-            # (hub-vortex bursts in hover without it, docs/wake.md "Forward flight")
-            self.transport.project(self.omega, self.velocity_field)
-            self._vel_w = None
-            while self._next_project <= self.time + 1e-9 * dt:
-                self._next_project += c.project_interval
         st = self.source.stats
         self.diagnostics.update(substeps=n_sub, lost_abs=st.lost_abs,
                                 lost_fraction=st.lost_fraction, deposited_abs=st.deposited_abs,
@@ -348,7 +322,7 @@ class WakeComponent(Component):
         """A deep copy of everything do_step depends on besides inputs and configuration."""
         return {"omega": self.omega.copy(), "gamma_prev": self.source.gamma_prev.copy(),
                 "time": self.time, "step_count": self.step_count,
-                "next_project": self._next_project,
+                "solver": self.solver.get_state(),
                 "x1_prev": None if self._x1_prev is None else self._x1_prev.copy(),
                 "outputs": {k: v.copy() for k, v in self.outputs.items()},
                 "diagnostics": dict(self.diagnostics),
@@ -365,8 +339,7 @@ class WakeComponent(Component):
             self.source.gamma_prev.shape)
         self.time = float(state["time"])
         self.step_count = int(state.get("step_count", 0))
-        self._next_project = float(state.get("next_project",
-                                             self.time + self.config.project_interval))
+        self.solver.set_state(state["solver"])
         x1p = state.get("x1_prev")
         self._x1_prev = None if x1p is None else np.array(x1p, dtype=float)
         if "diagnostics" in state:
@@ -394,3 +367,17 @@ class WakeComponent(Component):
     # -- diagnostics -------------------------------------------------------------------------
     def total_vorticity(self) -> np.ndarray:
         return self.omega.reshape(3, -1).sum(axis=1) * self.grid.cell_volume
+
+
+class _BladeDeposit:
+    """W's source hook (components/vtm/solver.py SourceHook): the blades' trailed and shed
+    filaments of the part [a, b] of the step, deposited on the grid."""
+
+    needs_velocity = False
+
+    def __init__(self, source: BladeSource, x0, x1, gamma, dt: float):
+        self.source, self.x0, self.x1, self.gamma, self.dt = source, x0, x1, gamma, dt
+
+    def add(self, omega, a, b, u_prime, side, trial) -> None:
+        self.source.deposit_part(omega, self.x0, self.x1, self.gamma, a / self.dt, b / self.dt,
+                                 record=not trial)

@@ -36,7 +36,7 @@ def test_undisturbed_free_vortex_stays_exactly_steady_for_20_revolutions():
     pts = disc_probes(cfg.n_probes)
     comp.inputs["probe_x"][:] = pts.ravel()
     comp.initialize(0.0)
-    w_total = comp.solver.omega0(comp.axis_point(0.0)) + comp.delta
+    w_total = comp.reference.omega0(comp.axis_point(0.0)) + comp.delta
     peak0 = np.max(np.abs(w_total[0]))
     t_end = 40.0 * np.pi  # 20 revolutions of rotor time
     n_macro = 20
@@ -45,7 +45,7 @@ def test_undisturbed_free_vortex_stays_exactly_steady_for_20_revolutions():
     assert comp.t == pytest.approx(t_end)
     drift = np.hypot(comp.outputs["core_y"], comp.outputs["core_z"])
     assert np.max(drift) < 0.01  # brief: drift below 0.01 R (measured ~1e-16)
-    w_total = comp.solver.omega0(comp.axis_point(comp.t)) + comp.delta
+    w_total = comp.reference.omega0(comp.axis_point(comp.t)) + comp.delta
     assert abs(np.max(np.abs(w_total[0])) / peak0 - 1.0) < 0.01  # measured 0
     # the disc sees Eq. 21 exactly: the truncation of the ln r circulation never enters
     expect = profiles.vortex_velocity(pts, profiles.make_profile("mccormick", RC, VC), 1)
@@ -59,7 +59,7 @@ def test_discrete_scheme_itself_keeps_the_undisturbed_vortex():
     # because every term of the perturbation equation is linear in (delta, u').
     comp = VortexComponent(VortexConfig(frozen=False, mu=0.05))
     comp.initialize(0.0)
-    comp.solver.steady_shortcut = False
+    comp.steady_shortcut = False
     comp.do_step(0.0, 4.0 * np.pi)
     assert comp.n_substeps >= 9  # CFL 0.8 at max |v| = v_c: dt_sub = 1.40
     assert np.max(np.abs(comp.delta)) == 0.0
@@ -175,7 +175,7 @@ def test_uniform_cross_flow_with_a_fixed_reference_moves_the_core_through_delta(
     prof = profiles.make_profile("mccormick", RC, VC)
     d = np.array([0.0, 0.0, u_perp * t_end])
     axis = np.array([1.0, 0.0, 0.0])
-    w_now = comp.solver.omega0(comp.axis_point(comp.t)) + comp.delta
+    w_now = comp.reference.omega0(comp.axis_point(comp.t)) + comp.delta
     w_disp = -cell_average_profile(g, d, axis, prof.vorticity)
     w_und = -cell_average_profile(g, np.zeros(3), axis, prof.vorticity)
     cen = np.moveaxis(g.centres(), 0, -1)

@@ -161,7 +161,7 @@ def test_external_velocity_convects_only_when_enabled():
     vel[2] = -0.2
     c0 = centroid(ref)
     for _ in range(5):
-        ref.transport.advect(ref.omega, vel, 0.2 * T)
+        ref.solver.transport.advect(ref.omega, vel, 0.2 * T)
     pure = centroid(ref)[2] - c0[2]
     print(f"external convection: on {shifts[True][2]:.5f}, off {shifts[False][2]:.5f}, "
           f"pure advection {pure:.5f}")

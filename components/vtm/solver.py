@@ -1,0 +1,240 @@
+"""The one vorticity solver of W and V: Eq. 13 (W, with the blades as source) and Eq. 15 (V) on a
+uniform Cartesian grid (docs/wake.md "The solver", docs/vortex.md).
+
+A configuration supplies what differs between the two components, nothing numerical:
+
+- the velocity that carries the field besides its own induced velocity v(omega): a uniform part
+  (the free stream), an optional part held over the step (v_ext, the other component's velocity
+  spread to this grid), and an optional background that depends on time (V: the undisturbed
+  vortex's exact velocity v0 about its moving axis);
+- a source hook ``add(omega, t_a, t_b, u_prime, side)``: adds the vorticity created over
+  [t_a, t_b] in place. W deposits the blades' trailed and shed filaments; V adds the linear
+  response Q(u') of the undisturbed vortex to the velocity u' = v(delta) + v_ext it does not
+  induce itself. ``side`` is "before" or "after" the transport of the sub-step.
+
+The solver owns:
+
+- the sub-step loop: equal sub-steps within the CFL limit of the velocity at the start of the
+  remaining interval; in each, S(h/2) T(h) S(h/2), the source halves around one transport step of
+  components.vtm.transport (stretching inside it, Strang-split around the advection);
+- the omega -> v coupling, second order in time: the transport of a sub-step uses v(omega) at
+  mid-sub-step, either from a predictor (``coupling="midpoint"``: half a sub-step on a copy, one
+  extra velocity solve) or extrapolated from the two previous sub-steps (``"extrapolated"``:
+  v(t + h/2) = v_n + (h / 2 h_prev)(v_n - v_{n-1}), no extra solve; the first sub-step after
+  initialize uses the predictor). v(omega) lagging by a sub-step is first order and rotates a
+  freshly displaced vortex core before its own velocity answers (docs/vortex.md);
+- the stretching form and the periodic solenoidal projection;
+- the one list of valid option combinations (``validate_options``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from components.common.component import ComponentError
+from components.vtm.deposition import KERNELS
+from components.vtm.grid import Grid
+from components.vtm.transport import LIMITERS, VorticityTransport
+from components.vtm.velocity import FreeSpaceVelocity
+
+#: stretching forms of the transport: (omega.grad)v, or d(omega_j v_i)/dx_j
+STRETCHING = ("gradient", "conservative")
+#: second-order omega -> v couplings of a sub-step (module docstring)
+COUPLINGS = ("midpoint", "extrapolated")
+#: what the source hook deposits: blade filaments (W, with a kernel of deposition.KERNELS), the
+#: perturbation response of a reference vortex (V), or nothing
+SOURCES = ("none", "perturbation", *(f"deposit:{k}" for k in KERNELS))
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Numerical options of a VorticitySolver; which combinations are valid: validate_options."""
+
+    limiter: str = "superbee"
+    cfl: float = 0.5
+    stretching: str = "gradient"
+    coupling: str = "extrapolated"
+    source: str = "none"
+    project_interval: float = 0.0
+    max_substeps: int = 64
+
+
+def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
+    """The one list of valid option combinations; ValueError naming the offending values.
+
+    Refused combinations (the measurement behind each in docs/wake.md):
+    - a CIC deposit with conservative stretching: the conservative form turns the deposit's
+      divergence into vorticity (v_i div omega) and grew without bound (hover ratio 1.21 -> 1.26
+      over revolutions 10-12);
+    - the solenoidal projection with the perturbation source: delta is open at V's grid ends by
+      construction (the disturbed vortex continues outside), so curl v(delta) inside the box is
+      not delta (docs/vortex.md "Solver configuration").
+    """
+    if o.limiter not in LIMITERS:
+        raise ValueError(f"{who}: limiter={o.limiter!r} is not one of {sorted(LIMITERS)}")
+    if not (np.isfinite(o.cfl) and 0.0 < o.cfl <= 1.0):
+        raise ValueError(f"{who}: cfl={o.cfl!r} must lie in (0, 1]")
+    if o.stretching not in STRETCHING:
+        raise ValueError(f"{who}: stretching={o.stretching!r} is not one of {list(STRETCHING)}")
+    if o.coupling not in COUPLINGS:
+        raise ValueError(f"{who}: coupling={o.coupling!r} is not one of {list(COUPLINGS)}")
+    if o.source not in SOURCES:
+        raise ValueError(f"{who}: source={o.source!r} is not one of {list(SOURCES)}")
+    if not (np.isfinite(o.project_interval) and o.project_interval >= 0.0):
+        raise ValueError(f"{who}: project_interval={o.project_interval!r} must be finite and "
+                         ">= 0")
+    if int(o.max_substeps) < 1:
+        raise ValueError(f"{who}: max_substeps={o.max_substeps!r} must be >= 1")
+    if o.source == "deposit:cic" and o.stretching == "conservative":
+        raise ValueError(f"{who}: deposit_kernel='cic' with stretching='conservative' is "
+                         "unstable (the conservative form feeds on the CIC deposit's divergence; "
+                         "docs/wake.md): use stretching='gradient' or "
+                         "deposit_kernel='solenoidal'")
+    if o.source == "perturbation" and o.project_interval > 0.0:
+        raise ValueError(f"{who}: project_interval={o.project_interval!r} with the perturbation "
+                         "source: the perturbation is open at the grid ends, so the solenoidal "
+                         "projection would change it (docs/vortex.md); use project_interval=0")
+
+
+class SourceHook(Protocol):
+    """What a configuration adds to Eq. 13: ``add`` puts the vorticity created over the part
+    [a, b] of the step (offsets from its start t, 0 <= a < b <= dt) into omega in place.
+    u_prime = v(omega) + v_ext of the sub-step (None when ``needs_velocity`` is False); side:
+    "before" or "after" the sub-step's transport; trial: True inside the mid-step predictor,
+    whose field is thrown away (so a hook must not count what it adds then)."""
+
+    needs_velocity: bool
+
+    def add(self, omega: np.ndarray, a: float, b: float, u_prime: np.ndarray | None,
+            side: str, trial: bool) -> None: ...
+
+
+class VorticitySolver:
+    """Advances a cell-vorticity field on ``grid`` (see the module docstring).
+
+    State besides omega (kept by the caller): the time of the next projection and the velocity
+    history of the extrapolated coupling; both are in get_state / set_state.
+    """
+
+    def __init__(self, grid: Grid, options: SolverOptions, who: str = "VorticitySolver"):
+        validate_options(options, who)
+        self.grid = grid
+        self.options = options
+        self.who = who
+        self.transport = VorticityTransport(grid, options.limiter, options.cfl, "zero",
+                                            stretching=options.stretching)
+        self.velocity_solver = FreeSpaceVelocity(grid)
+        self.reset(0.0)
+
+    def reset(self, t0: float) -> None:
+        """Forget the history: no previous sub-step, the next projection one interval on."""
+        self._v_prev: np.ndarray | None = None
+        self._h_prev = 0.0
+        self.next_project = float(t0) + self.options.project_interval
+
+    # -- velocity ---------------------------------------------------------------------------
+    def induced(self, omega: np.ndarray) -> np.ndarray:
+        """v(omega), the free-space velocity of the field alone (3, nx, ny, nz)."""
+        if not np.any(omega):
+            return np.zeros_like(omega)
+        return self.velocity_solver.velocity(omega)
+
+    # -- the sub-step loop --------------------------------------------------------------------
+    def advance(self, omega: np.ndarray, t: float, dt: float, *,
+                uniform=None, external: np.ndarray | None = None,
+                background: Callable[[float], np.ndarray] | None = None,
+                hook: SourceHook | None = None,
+                v_induced: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Advance omega (in place) from t to t + dt; returns (omega, number of sub-steps).
+
+        Velocity carrying the field at time t + e: v(omega) + external + background(t + e) +
+        uniform (a 3-vector). v_induced: v(omega) of the given omega if the caller has it (it is
+        not modified). After the step the solenoidal projection is applied if its time has come
+        (options.project_interval).
+        """
+        o = self.options
+        u = None if uniform is None else np.asarray(uniform, dtype=float)[:, None, None, None]
+        carry = _Carrier(u, external, background, t)
+        n_sub, e0 = 0, 0.0
+        v_n = self.induced(omega) if v_induced is None else v_induced
+        while True:
+            remaining = dt - e0
+            vel = carry(v_n, e0)
+            m = self.transport.substeps(vel, remaining)
+            if n_sub + m > o.max_substeps:
+                raise ComponentError(
+                    f"{self.who}: dt={dt:.6g} needs at least {n_sub + m} CFL sub-steps (max |v| "
+                    f"= {np.max(np.abs(vel)):.4g}, cfl={o.cfl}), more than max_substeps="
+                    f"{o.max_substeps}")
+            last = m == 1
+            e1 = dt if last else e0 + remaining / m
+            v_mid = self._mid_velocity(omega, v_n, e0, e1, carry, hook)
+            self._substep(omega, e0, e1, v_mid, carry, hook, False)
+            self._v_prev, self._h_prev = v_n, e1 - e0
+            e0 = e1
+            n_sub += 1
+            if last:
+                break
+            v_n = self.induced(omega)
+        t_end = t + dt
+        if o.project_interval > 0.0 and t_end >= self.next_project - 1e-9 * dt:
+            # the non-solenoidal part induces no velocity but is stretched like vorticity
+            # (hub-vortex bursts in hover without it, docs/wake.md "Forward flight")
+            self.transport.project(omega, self.induced(omega))
+            self._v_prev = None  # the history is that of the field before the projection
+            while self.next_project <= t_end + 1e-9 * dt:
+                self.next_project += o.project_interval
+        return omega, n_sub
+
+    def _mid_velocity(self, omega, v_n, e0, e1, carry, hook) -> np.ndarray:
+        """v(omega) at mid-sub-step (module docstring)."""
+        h = e1 - e0
+        if self.options.coupling == "extrapolated" and self._v_prev is not None:
+            return v_n + (0.5 * h / self._h_prev) * (v_n - self._v_prev)
+        half = omega.copy()
+        self._substep(half, e0, e0 + 0.5 * h, v_n, carry, hook, True)
+        return self.induced(half)
+
+    def _substep(self, omega, e0, e1, v_ind, carry, hook, trial) -> None:
+        """S(h/2) T(h) S(h/2), the transport with v_ind + the carrier at mid-sub-step frozen."""
+        em = 0.5 * (e0 + e1)
+        u_prime = None
+        if hook is not None and hook.needs_velocity:
+            u_prime = v_ind if carry.external is None else v_ind + carry.external
+        if hook is not None:
+            hook.add(omega, e0, em, u_prime, "before", trial)
+        self.transport.step(omega, carry(v_ind, em), e1 - e0)
+        if hook is not None:
+            hook.add(omega, em, e1, u_prime, "after", trial)
+
+    # -- state ---------------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        return {"next_project": self.next_project, "h_prev": self._h_prev,
+                "v_prev": None if self._v_prev is None else self._v_prev.copy()}
+
+    def set_state(self, state: dict) -> None:
+        self.next_project = float(state["next_project"])
+        self._h_prev = float(state["h_prev"])
+        v = state["v_prev"]
+        self._v_prev = None if v is None else np.array(v, dtype=np.float64)
+
+
+class _Carrier:
+    """The velocity besides v(omega) over one step: uniform + external + background(t + e)."""
+
+    def __init__(self, uniform, external, background, t):
+        self.uniform, self.external, self.background, self.t = uniform, external, background, t
+
+    def __call__(self, v_ind: np.ndarray, e: float) -> np.ndarray:
+        vel = v_ind.copy()
+        if self.external is not None:
+            vel += self.external
+        if self.background is not None:
+            vel += self.background(self.t + e)
+        if self.uniform is not None:
+            vel += self.uniform
+        return vel

@@ -1,0 +1,166 @@
+"""Dynamic checks of the free vortex (level 0) through V's ports, against theory (issue 10 item 5).
+
+Unlike the undisturbed and uniform-cross-flow tests, nothing here is an exact discrete steady
+state: the perturbation delta is non-zero from the first sub-step and every term of the shared
+solver (components/vtm/solver.py) is exercised.
+
+(i) A vortex in the velocity field of a second, parallel, prescribed line vortex. In 2-D Euler
+    the vorticity centroid X of a vortex moves with the vorticity-weighted mean of the external
+    velocity (its self-induced velocity integrates to zero; Saffman, Vortex Dynamics, sec. 3.2),
+    which for an external field harmonic over the core is the external velocity at X up to the
+    quadrupole of the strained core (O(epsilon (r0/d)^2), epsilon ~ S / Omega_core ~ 0.03 here:
+    below 1e-3 relative). So X follows the trajectory of a fluid point in the second vortex's
+    field: an orbit of radius d about it at speed Gamma_2 / (2 pi d) (integrated here by RK4 of
+    the same analytic field, which also holds the Lamb-Oseen core correction, e^-16 at d).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components.vortex import VortexComponent, VortexConfig, profiles
+
+H = 0.15            # V's default spacing
+D = 1.6             # separation: 4 e-folding radii r0 = 0.4 of either core
+U2 = 0.02           # speed the second vortex induces at the first (the cross-flow tests' size)
+
+
+def _second_vortex():
+    unit_profile = profiles.make_profile("lamb-oseen", 0.4484, 1.0)
+    scale = U2 / float(unit_profile.tangential_velocity(np.array([D]))[0])
+    return profiles.make_profile("lamb-oseen", 0.4484, scale), np.array([0.0, D, 0.0])
+
+
+def _fluid_point_path(profile, centre, t_end, n=2000):
+    """Position of the point starting at the origin, carried by the second vortex (RK4)."""
+    def f(p):
+        return profiles.vortex_velocity(p[None], profile, 1, centre)[0]
+    p, h = np.zeros(3), t_end / n
+    for _ in range(n):
+        k1 = f(p)
+        k2 = f(p + 0.5 * h * k1)
+        k3 = f(p + 0.5 * h * k2)
+        k4 = f(p + h * k3)
+        p = p + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return p
+
+
+def test_vortex_follows_the_field_of_a_second_parallel_vortex():
+    # V's vortex: Lamb-Oseen (compact vorticity, so "the centroid" is well defined; Eq. 21's
+    # ln r circulation has none), r_c = 0.4484, on a cube of side 4.8 at h = 0.15 with the
+    # exchange lattice (spacing 0.25) covering it. v_ext: the analytic velocity of the second
+    # vortex at the lattice nodes, as W would deliver it. Ten macro steps to t = 10: the vortex
+    # moves 0.20 R (0.125 rad round the orbit).
+    prof2, centre2 = _second_vortex()
+    cfg = VortexConfig(profile="lamb-oseen", frozen=False, mu=0.05, grid_x0=-2.4, grid_y0=-2.4,
+                       grid_z0=-2.4, grid_h=H, grid_nx=32, grid_ny=32, grid_nz=32,
+                       lattice_origin_x=-2.5, lattice_origin_y=-2.5, lattice_origin_z=-2.5,
+                       lattice_spacing=0.25, lattice_nx=21, lattice_ny=21, lattice_nz=21,
+                       n_probes=20)
+    comp = VortexComponent(cfg)
+    comp.initialize(0.0)
+    comp.inputs["v_ext"][:] = profiles.vortex_velocity(comp.lattice_nodes, prof2, 1,
+                                                       centre2).ravel()
+    t_end, n_macro = 10.0, 10
+    for n in range(n_macro):
+        comp.do_step(n * t_end / n_macro, t_end / n_macro)
+    exact = _fluid_point_path(prof2, centre2, t_end)
+    disp = np.linalg.norm(exact[1:])
+    assert disp > 0.19
+    # the dynamics: the plain centroid of the total vorticity in the mid-plane x = 0 (the whole
+    # cross-section; the core is compact). Measured 0.96 % of the displacement (h = 0.15);
+    # tolerance 1.5 %.
+    g = comp.grid
+    i_mid = int(np.argmin(np.abs(g.axis_centres(0))))
+    w = (comp.reference.omega0(comp.axis_point(comp.t))[0] + comp.delta[0])[i_mid]
+    cy, cz = np.meshgrid(g.axis_centres(1), g.axis_centres(2), indexing="ij")
+    centroid = np.array([(cy * w).sum(), (cz * w).sum()]) / w.sum()
+    err_dyn = np.linalg.norm(centroid - exact[1:]) / disp
+    # through V's ports: core_y, core_z at the three stations, the windowed centroid
+    # (perturbation.core_centre). The window (radius 2 r_c, re-centred) weights the strained
+    # core's asymmetric flanks unequally: measured 3.1-3.2 % of the displacement, the same to
+    # 0.1 % at h = 0.10, cfl 0.4, 40 macro steps, a lattice spacing of 0.125 or the midpoint
+    # coupling (4.3 / 3.2 / 2.6 % at d = 1.2 / 1.6 / 2.2): a bias of the diagnostic on a
+    # strained core, not of the dynamics above; tolerance 4 %.
+    moved = np.stack([comp.outputs["core_y"], comp.outputs["core_z"]], axis=1)
+    err_port = np.linalg.norm(moved - exact[1:], axis=1) / disp
+    print(f"two vortices: exact {exact[1:]}, centroid {centroid} ({err_dyn:.4f}), ports "
+          f"{moved.tolist()} ({err_port})")
+    assert err_dyn < 0.015
+    assert np.all(err_port < 0.04)
+    # not the steady shortcut: the strained core's perturbation is of order S / Omega_core
+    assert np.max(np.abs(comp.delta)) > 0.01
+
+
+def _kelvin_wave_rate(ka: float, t_end: float, n_macro: int = 10, amplitude: float = 0.1):
+    """Rotation rate of a planar bending wave y = A cos(k x) of a free Lamb-Oseen vortex
+    (r0 = 0.4, Gamma = 0.3375) at the middle station x = 0, from V's core_y / core_z ports.
+
+    The grid is 1.5 wavelengths long, so the wave has nodes at both ends, where the vortex joins
+    the undisturbed reference outside the grid; cross-section +-1.5 R (3.75 r0); h = 0.15; mu = 0.
+    The initial perturbation is the exact cell-average difference between the bent and the
+    straight vortex, with the axial vorticity tilted along the bent axis (-s omega eta' in y), so
+    that the total field is solenoidal."""
+    from components.vortex.perturbation import cell_average_profile
+
+    r0, h = 0.4, 0.15
+    k = ka / r0
+    nx, ny = int(round(1.5 * 2.0 * np.pi / k / h)), 20
+    cfg = VortexConfig(profile="lamb-oseen", frozen=False, mu=0.0, grid_x0=-0.5 * nx * h,
+                       grid_y0=-0.5 * ny * h, grid_z0=-0.5 * ny * h, grid_h=h, grid_nx=nx,
+                       grid_ny=ny, grid_nz=ny, lattice_nx=2, lattice_ny=2, lattice_nz=2,
+                       n_probes=4)
+    comp = VortexComponent(cfg)
+    comp.initialize(0.0)
+    g, prof, x_axis = comp.grid, comp.profile, np.array([1.0, 0.0, 0.0])
+    straight = cell_average_profile(g, np.zeros(3), x_axis, prof.vorticity, thin=0)[0]
+    for i, x in enumerate(g.axis_centres(0)):
+        bent = cell_average_profile(g, np.array([0.0, amplitude * np.cos(k * x), 0.0]), x_axis,
+                                    prof.vorticity, thin=0)[0]
+        comp.delta[0, i] = -(bent - straight)
+        comp.delta[1, i] = bent * amplitude * k * np.sin(k * x)
+    comp._update_outputs()
+    mid = int(np.argmin(np.abs(comp.stations)))
+    angles = []
+    for n in range(n_macro):
+        comp.do_step(n * t_end / n_macro, t_end / n_macro)
+        angles.append(np.arctan2(comp.outputs["core_z"][mid], comp.outputs["core_y"][mid]))
+    t = np.arange(1, n_macro + 1) * t_end / n_macro
+    rate = float(np.polyfit(t, np.unwrap(angles), 1)[0])
+    amp = float(np.hypot(comp.outputs["core_y"][mid], comp.outputs["core_z"][mid]))
+    return rate, k, prof.gamma_total, amp
+
+
+def test_bent_free_vortex_rotates_as_a_kelvin_wave():
+    # Long bending waves (Kelvin 1880; Moore & Saffman 1972; Saffman, Vortex Dynamics, sec.
+    # 11.2): a small planar displacement A cos(k x) of a thin vortex rotates rigidly, against the
+    # vortex's own swirl, at
+    #     omega = (Gamma k^2 / 4 pi) [ln(2 / (k a)) + C],
+    # C a constant of the core structure; the error of the asymptotic form is O((k a)^2).
+    # For V's positive vortex (vorticity along -x) the displacement +y turns towards +z.
+    # Two checks, each through V's ports:
+    # (a) the k-dependence, free of C: 4 pi omega / (Gamma k^2) at k a = 0.25 exceeds that at
+    #     k a = 0.5 by ln 2 = 0.693. Measured 0.698 (0.7 %); tolerance 5 % (the O((ka)^2) terms,
+    #     ~6 % of the bracket at k a = 0.5 if their coefficient is 1, mostly cancel between the
+    #     two).
+    # (b) C itself: Moore & Saffman's value with the Gaussian core constant of the ring test
+    #     (A = -0.058, tests/wake/test_ring.py) is C = -gamma_E + A = -0.635. Measured -0.490
+    #     at k a = 0.25 and 0.5, and at h = 0.10 within 0.02: the rate is 10 % (k a = 0.25) and
+    #     19 % (k a = 0.5) above that formula, the same shift of C at both, so the
+    #     discrepancy is in C (the core's response, resolved here by 2.7 cells per r0), not in
+    #     the long-wave dynamics; tolerance 0.2 on C (15 % of the rate at k a = 0.25).
+    rate1, k1, gamma, amp1 = _kelvin_wave_rate(0.25, 100.0)
+    rate2, k2, _, amp2 = _kelvin_wave_rate(0.5, 50.0)
+    bracket1 = 4.0 * np.pi * rate1 / (gamma * k1 ** 2)
+    bracket2 = 4.0 * np.pi * rate2 / (gamma * k2 ** 2)
+    c1, c2 = bracket1 - np.log(2.0 / 0.25), bracket2 - np.log(2.0 / 0.5)
+    print(f"Kelvin: rates {rate1:.5f} {rate2:.5f}, brackets {bracket1:.4f} {bracket2:.4f}, "
+          f"difference {bracket1 - bracket2:.4f} (ln 2 = {np.log(2):.4f}), C {c1:.4f} {c2:.4f}, "
+          f"amplitudes {amp1:.4f} {amp2:.4f}")
+    assert rate1 > 0 and rate2 > 0
+    assert abs((bracket1 - bracket2) / np.log(2.0) - 1.0) < 0.05
+    for c in (c1, c2):
+        assert abs(c - (-np.euler_gamma - 0.058)) < 0.2
+    # linear regime and no spurious growth or decay: the displacement keeps its size to 15 %
+    for amp in (amp1, amp2):
+        assert 0.085 < amp < 0.115

@@ -1,0 +1,51 @@
+"""The shared vorticity solver's one list of valid option combinations (components/vtm/solver.py)
+and its configurations in W and V."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from components.vortex import VortexComponent, VortexConfig
+from components.vtm.solver import SolverOptions, validate_options
+from components.wake import WakeComponent, WakeConfig
+
+
+@pytest.mark.parametrize("changes,match", [
+    ({"source": "deposit:cic", "stretching": "conservative"}, "deposit_kernel='cic' with "
+     "stretching='conservative'"),
+    ({"source": "perturbation", "project_interval": 3.0}, "project_interval=3.0 with the "
+     "perturbation source"),
+    ({"coupling": "lagged"}, "coupling='lagged'"),
+    ({"stretching": "both"}, "stretching='both'"),
+    ({"source": "deposit:ngp"}, "source='deposit:ngp'"),
+    ({"project_interval": -1.0}, "project_interval=-1.0"),
+    ({"max_substeps": 0}, "max_substeps=0"),
+    ({"cfl": 0.0}, "cfl=0.0"),
+])
+def test_refused_combinations_name_the_values(changes, match):
+    with pytest.raises(ValueError, match=match):
+        validate_options(dataclasses.replace(SolverOptions(), **changes), "test")
+
+
+def test_accepted_combinations():
+    for o in (SolverOptions(source="deposit:solenoidal", stretching="conservative"),
+              SolverOptions(source="deposit:cic", stretching="gradient", project_interval=3.1),
+              SolverOptions(source="perturbation", coupling="midpoint")):
+        validate_options(o)
+
+
+def test_components_are_configurations_of_the_one_solver():
+    # docs/wake.md said CIC with conservative stretching "must not be used"; W now refuses it
+    with pytest.raises(ValueError, match="deposit_kernel='cic'"):
+        WakeComponent.validate_config(WakeConfig(stretching="conservative"))
+    WakeComponent.validate_config(WakeConfig(stretching="conservative",
+                                             deposit_kernel="solenoidal"))
+    w, v = WakeConfig(), VortexConfig()
+    ow, ov = WakeComponent.solver_options(w), VortexComponent.solver_options(v)
+    # one set of numerics: the same stretching form and coupling by default; V never projects
+    assert (ow.stretching, ow.coupling) == (ov.stretching, ov.coupling) == ("gradient",
+                                                                            "extrapolated")
+    assert ow.source == "deposit:cic" and ov.source == "perturbation"
+    assert ov.project_interval == 0.0 and ow.project_interval > 0.0
