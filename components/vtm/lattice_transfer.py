@@ -121,9 +121,13 @@ def lattice_average(field: np.ndarray, grid: Grid, lattice: Lattice,
     uses), exact for linear fields for any spacing / h. "constant": weights are the overlap
     volumes of the cells with the cube (exact for linear fields only when spacing / h is an
     integer). Both filter out scales below the lattice spacing (no aliasing of tip vortices).
-    A cube partly outside the grid is averaged over its part inside. A node whose cube does not
-    meet the grid gets ``induced_velocity_direct(omega, theta=theta)`` at the node if omega is
-    given (use this when field is omega's velocity), else 0.
+    Without omega, a cube partly outside the grid is averaged over its part inside and a node
+    whose cube misses the grid gets 0. With omega (use this when field is omega's velocity, the
+    free-space velocity of omega everywhere), a node whose cube is a fraction f inside the grid
+    gets f (mean over the inside part) + (1 - f) ``induced_velocity_direct(omega, theta=theta)``
+    at the node: the Biot-Savart velocity outside the grid, blended continuously across the
+    grid's faces (f goes from 1 to 0 over one lattice spacing), so that a lattice reaching
+    beyond the grid never sees a jump or a zero there (tests/wake/test_fields.py).
     """
     if reconstruction not in _RECON:
         raise ValueError(f"lattice_average: reconstruction={reconstruction!r} is not one "
@@ -143,13 +147,29 @@ def lattice_average(field: np.ndarray, grid: Grid, lattice: Lattice,
     out = np.zeros((lattice.n_nodes, 3))
     _lattice_average_kernel(field, sx, wx, sy, wy, sz, wz, out)
     missing = (ex[:, None, None] | ey[None, :, None] | ez[None, None, :]).ravel()
-    if np.any(missing):
-        if omega is None:
-            out[missing] = 0.0
-        else:
-            out[missing] = induced_velocity_direct(omega, grid, lattice.nodes()[missing],
-                                                   theta=theta)
+    if omega is None:
+        out[missing] = 0.0
+        return out
+    inside = [_inside_fraction(lattice, grid, ax) for ax in range(3)]
+    frac = (inside[0][:, None, None] * inside[1][None, :, None] * inside[2][None, None, :]).ravel()
+    frac[missing] = 0.0
+    edge = frac < 1.0
+    if np.any(edge):
+        bs = induced_velocity_direct(omega, grid, lattice.nodes()[edge], theta=theta)
+        f = frac[edge][:, None]
+        out[edge] = np.where(f > 0.0, f * out[edge], 0.0) + (1.0 - f) * bs
     return out
+
+
+def _inside_fraction(lattice: Lattice, grid: Grid, ax: int) -> np.ndarray:
+    """Fraction of each node's averaging interval along axis ax that lies inside the grid."""
+    nodes = lattice.origin[ax] + lattice.spacing * np.arange(lattice.shape[ax])
+    half = 0.5 * lattice.spacing
+    a = np.maximum(nodes - half, grid.lower[ax])
+    b = np.minimum(nodes + half, grid.upper[ax])
+    f = np.clip((b - a) / lattice.spacing, 0.0, 1.0)
+    # rounding of x +- half must not turn an interior node into an edge node
+    return np.where(f > 1.0 - 1e-9, 1.0, f)
 
 
 @numba.njit(cache=True)

@@ -7,10 +7,11 @@ A configuration supplies what differs between the two components, nothing numeri
   (the free stream), an optional part held over the step (v_ext, the other component's velocity
   spread to this grid), and an optional background that depends on time (V: the undisturbed
   vortex's exact velocity v0 about its moving axis);
-- a source hook ``add(omega, t_a, t_b, u_prime, side)``: adds the vorticity created over
-  [t_a, t_b] in place. W deposits the blades' trailed and shed filaments; V adds the linear
-  response Q(u') of the undisturbed vortex to the velocity u' = v(delta) + v_ext it does not
-  induce itself. ``side`` is "before" or "after" the transport of the sub-step.
+- a source hook (``SourceHook.add(omega, a, b, u_prime, side, trial)``): adds in place the
+  vorticity created over the part [a, b] of the step (offsets from its start). W deposits the
+  blades' trailed and shed filaments; V adds the linear response Q(u') of the undisturbed
+  vortex to the velocity u' = v(delta) + v_ext it does not induce itself. ``side`` is "before"
+  or "after" the transport of the sub-step, ``trial`` marks the predictor's throw-away field.
 
 The solver owns:
 
@@ -24,6 +25,7 @@ The solver owns:
   initialize uses the predictor). v(omega) lagging by a sub-step is first order and rotates a
   freshly displaced vortex core before its own velocity answers (docs/vortex.md);
 - the stretching form and the periodic solenoidal projection;
+- the diagnostic of the vorticity leaving through the grid's faces (``outflow_abs``);
 - the one list of valid option combinations (``validate_options``).
 """
 
@@ -135,6 +137,10 @@ class VorticitySolver:
         self._v_prev: np.ndarray | None = None
         self._h_prev = 0.0
         self.next_project = float(t0) + self.options.project_interval
+        #: integral of |omega| dV carried out through the grid's faces since reset
+        #: (boundary_outflow: the upwind flux of the outermost cells, the loss the truncated
+        #: domain makes; W reports it against what its blades deposited)
+        self.outflow_abs = 0.0
 
     # -- velocity ---------------------------------------------------------------------------
     def induced(self, omega: np.ndarray) -> np.ndarray:
@@ -173,7 +179,9 @@ class VorticitySolver:
             last = m == 1
             e1 = dt if last else e0 + remaining / m
             v_mid = self._mid_velocity(omega, v_n, e0, e1, carry, hook)
-            self._substep(omega, e0, e1, v_mid, carry, hook, False)
+            vel = carry(v_mid, 0.5 * (e0 + e1))
+            self.outflow_abs += (e1 - e0) * boundary_outflow(omega, vel, self.grid.h)
+            self._substep(omega, e0, e1, v_mid, carry, hook, False, vel)
             self._v_prev, self._h_prev = v_n, e1 - e0
             e0 = e1
             n_sub += 1
@@ -199,28 +207,48 @@ class VorticitySolver:
         self._substep(half, e0, e0 + 0.5 * h, v_n, carry, hook, True)
         return self.induced(half)
 
-    def _substep(self, omega, e0, e1, v_ind, carry, hook, trial) -> None:
-        """S(h/2) T(h) S(h/2), the transport with v_ind + the carrier at mid-sub-step frozen."""
+    def _substep(self, omega, e0, e1, v_ind, carry, hook, trial, vel=None) -> None:
+        """S(h/2) T(h) S(h/2), the transport with v_ind + the carrier at mid-sub-step frozen
+        (vel, if the caller has it)."""
         em = 0.5 * (e0 + e1)
         u_prime = None
         if hook is not None and hook.needs_velocity:
             u_prime = v_ind if carry.external is None else v_ind + carry.external
         if hook is not None:
             hook.add(omega, e0, em, u_prime, "before", trial)
-        self.transport.step(omega, carry(v_ind, em), e1 - e0)
+        self.transport.step(omega, carry(v_ind, em) if vel is None else vel, e1 - e0)
         if hook is not None:
             hook.add(omega, em, e1, u_prime, "after", trial)
 
     # -- state ---------------------------------------------------------------------------------
     def get_state(self) -> dict:
         return {"next_project": self.next_project, "h_prev": self._h_prev,
+                "outflow_abs": self.outflow_abs,
                 "v_prev": None if self._v_prev is None else self._v_prev.copy()}
 
     def set_state(self, state: dict) -> None:
         self.next_project = float(state["next_project"])
         self._h_prev = float(state["h_prev"])
+        self.outflow_abs = float(state.get("outflow_abs", 0.0))
         v = state["v_prev"]
         self._v_prev = None if v is None else np.array(v, dtype=np.float64)
+
+
+def boundary_outflow(omega: np.ndarray, vel: np.ndarray, h: float) -> float:
+    """Rate at which integral |omega| dV leaves through the grid's six faces: the sum over the
+    outermost cells of |omega| h^2 times the outward normal velocity where it points out (the
+    upwind flux, which is what the transport's zero-gradient outflow faces pass)."""
+    rate = 0.0
+    mag = None
+    for a in range(3):
+        for idx, sign in ((0, -1.0), (-1, 1.0)):
+            un = sign * np.take(vel[a], idx, axis=a)
+            if not np.any(un > 0.0):
+                continue
+            if mag is None:
+                mag = np.sqrt(np.sum(omega * omega, axis=0))
+            rate += float(np.sum(np.maximum(un, 0.0) * np.take(mag, idx, axis=a)))
+    return rate * h * h
 
 
 class _Carrier:

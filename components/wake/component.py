@@ -70,7 +70,7 @@ DISC_RADIUS = 1.0
 @dataclass
 class WakeConfig(ExchangeLatticeConfig):
     """Configuration of W. Structural defaults match fmus/config.py DEFAULT_BUILD (20 stations,
-    the 0.25 R exchange lattice over x in [-3, 1.5], y in [-1.6, 1.65], z in [-2.5, 1]); the
+    the 0.25 R exchange lattice over x in [-5.25, 5.25], y in [-1.6, 1.65], z in [-2.5, 1]); the
     default grid (h = 0.1, 45 x 32 x 35 cells) covers x in [-3, 1.5], y in [-1.6, 1.6],
     z in [-2.5, 1]."""
 
@@ -229,7 +229,8 @@ class WakeComponent(Component):
 
     def _reset_diagnostics(self) -> None:
         self.diagnostics = {"substeps": 0, "max_substeps_used": 0, "closure_gap": 0.0,
-                            "lost_abs": 0.0, "lost_fraction": 0.0, "deposited_abs": 0.0}
+                            "lost_abs": 0.0, "lost_fraction": 0.0, "deposited_abs": 0.0,
+                            "outflow_abs": 0.0, "outflow_fraction": 0.0}
 
     # -- fields ------------------------------------------------------------------------------
     @property
@@ -288,6 +289,11 @@ class WakeComponent(Component):
         self.time = t + dt
         self.step_count += 1
         st = self.source.stats
+        # vorticity carried out of the box through its faces, against what the blades put in
+        # (cumulative since initialize; docs/wake.md "Lattice")
+        out = self.solver.outflow_abs
+        self.diagnostics.update(outflow_abs=out, outflow_fraction=out / st.deposited_abs
+                                if st.deposited_abs > 0 else 0.0)
         self.diagnostics.update(substeps=n_sub, lost_abs=st.lost_abs,
                                 lost_fraction=st.lost_fraction, deposited_abs=st.deposited_abs,
                                 max_substeps_used=max(self.diagnostics["max_substeps_used"],

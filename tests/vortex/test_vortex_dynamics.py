@@ -108,7 +108,9 @@ def _kelvin_wave_rate(ka: float, t_end: float, n_macro: int = 10, amplitude: flo
     nx, ny = int(round(1.5 * 2.0 * np.pi / k / h)), 20
     cfg = VortexConfig(profile="lamb-oseen", frozen=False, mu=0.0, grid_x0=-0.5 * nx * h,
                        grid_y0=-0.5 * ny * h, grid_z0=-0.5 * ny * h, grid_h=h, grid_nx=nx,
-                       grid_ny=ny, grid_nz=ny, lattice_nx=2, lattice_ny=2, lattice_nz=2,
+                       grid_ny=ny, grid_nz=ny, lattice_origin_x=-0.5 * nx * h,
+                       lattice_origin_y=-0.5 * ny * h, lattice_origin_z=-0.5 * ny * h,
+                       lattice_spacing=nx * h, lattice_nx=2, lattice_ny=2, lattice_nz=2,
                        n_probes=4)
     comp = VortexComponent(cfg)
     comp.initialize(0.0)

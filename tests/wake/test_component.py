@@ -14,8 +14,8 @@ from components.vtm.deposition import deposit_filaments
 from components.wake import WakeComponent, WakeConfig
 
 # A small grid around the disc (h = 0.1): x, y in [-1.2, 1.2], z in [-0.8, 0.8]; the lattice
-# (x, y in [-1.25, 1.25], z in [-0.75, 0.75]) covers every cell centre, and every node's
-# averaging cube overlaps the grid, so no node needs the (slow) direct Biot-Savart sum
+# (x, y in [-1.25, 1.25], z in [-0.75, 0.75]) covers every cell centre; the nodes on its faces
+# have averaging cubes partly outside the grid and get part of their velocity by the treecode
 SMALL = dict(grid_x0=-1.2, grid_y0=-1.2, grid_z0=-0.8, grid_h=0.1, grid_nx=24, grid_ny=24,
              grid_nz=16, lattice_origin_x=-1.25, lattice_origin_y=-1.25, lattice_origin_z=-0.75,
              lattice_spacing=0.5, lattice_nx=6, lattice_ny=6, lattice_nz=4, n_blades=2,
@@ -275,3 +275,64 @@ def test_hover_downwash_against_momentum_theory():
     assert np.mean(vz_probe) < 0
     assert comp.diagnostics["lost_abs"] == 0.0
     assert comp.diagnostics["closure_gap"] < 1e-12
+
+
+def test_wake_velocity_on_the_lattice_is_continuous_across_the_grid_edge():
+    # V's grid reaches beyond W's (issue 10 item 3): W's v_lattice must be W's free-space
+    # velocity there, not zero, and must not jump at W's grid faces. A ring (Gamma 0.1, radius
+    # 0.4) at x = 0.6, 0.4 R inside the face x = 1.2 of the small grid; a lattice line
+    # (y = 0.6, z = 0.4, at least 0.4 R from the ring) of spacing 0.1 from x = 0 to 3 crosses
+    # that face. Reference: the exact direct Biot-Savart sum
+    # of the same cell vorticity at the nodes (theta = 0), independent of the grid solve.
+    # Inside, v_lattice is the cube mean of the FFT solve (the mean differs from the point value
+    # by s^2/24 lap v, and the solve from the midpoint-rule sum by O(h^2)); beyond the face it
+    # is the treecode (4e-4 relative); across the face the two are blended over one spacing.
+    from components.vtm.biot_savart import induced_velocity_direct
+
+    cfg = small(lattice_origin_x=0.0, lattice_origin_y=0.6, lattice_origin_z=0.4,
+                lattice_spacing=0.1, lattice_nx=31, lattice_ny=2, lattice_nz=2)
+    comp = WakeComponent(cfg)
+    start_with(comp, ring(comp, gamma=0.1, radius=0.4, centre=(0.6, 0.0, 0.0)))
+    v_lat = comp.outputs["v_lattice"].reshape(31, 2, 2, 3)[:, 0, 0]
+    nodes = comp.lattice.nodes().reshape(31, 2, 2, 3)[:, 0, 0]
+    v_bs = induced_velocity_direct(comp.omega, comp.grid, nodes, theta=0.0)
+    scale = np.abs(v_bs).max()
+    err = np.abs(v_lat - v_bs).max(axis=1) / scale
+    outside = nodes[:, 0] > 1.2 + 0.05
+    far = np.abs(v_lat[-1] - v_bs[-1]).max() / np.abs(v_bs[-1]).max()
+    print(f"edge: max err inside {err[~outside].max():.2e}, outside {err[outside].max():.2e}, "
+          f"far node {far:.2e}")
+    # beyond the grid: the Biot-Savart velocity (treecode), not zero, to the far end
+    assert err[outside].max() < 1e-3
+    assert far < 1e-3
+    # everywhere on the line, inside and across the face: within 2 % of the exact sum
+    assert err.max() < 0.02
+    # continuity: the error does not step at the face (node-to-node change of v_lat - v_bs
+    # over the four intervals around it). Measured: 0.88 % of the line's maximum, all of it at
+    # the node on the face, where the grid solve interpolated to the point is itself 1.5 % off
+    # (the half-cell layer); below 0.42 % elsewhere inside. Before (partial-cube mean, then 0 beyond
+    # the grid): a step of 24 %.
+    face = int(np.argmin(np.abs(nodes[:, 0] - 1.2)))
+    step = np.abs(np.diff((v_lat - v_bs)[face - 2:face + 3], axis=0)).max() / scale
+    print(f"edge: error step at the face {step:.2e}")
+    assert step < 0.01
+
+
+def test_outflow_diagnostic_counts_the_vorticity_that_leaves():
+    # A weak ring (Gamma 1e-3: self-induced speed 4e-4, negligible) carried out of the small
+    # grid through its rear face by the free stream mu = 0.3 (2 R of travel from x = 0.5 to
+    # beyond x = -1.2): what the box loses must be what the outflow diagnostic counts. Measured
+    # 1.081 of the initial integral of |omega|: while the ring is inside, that integral holds
+    # to 0.3 %; when the ring reaches the outflow face it grows by up to 10 % in the boundary
+    # cells (the outflow face's own artefact, docs/wake_transport.md) before leaving, and the
+    # diagnostic counts what leaves; tolerance 10 %.
+    comp = WakeComponent(small(mu=0.3))
+    start_with(comp, ring(comp, gamma=1e-3, radius=0.3, centre=(0.5, 0.0, 0.0)))
+    l1 = np.sqrt((comp.omega ** 2).sum(axis=0)).sum() * comp.grid.cell_volume
+    for n in range(10):
+        comp.do_step(n * 1.0, 1.0)
+    left = np.sqrt((comp.omega ** 2).sum(axis=0)).sum() * comp.grid.cell_volume
+    out = comp.solver.outflow_abs
+    print(f"outflow: initial {l1:.4e}, left in box {left:.4e}, counted out {out:.4e}")
+    assert left < 0.01 * l1
+    assert abs(out / l1 - 1.0) < 0.10

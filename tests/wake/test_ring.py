@@ -28,9 +28,7 @@ import numpy as np
 import pytest
 
 from components.vtm.grid import Grid
-from components.vtm.transport import VorticityTransport
-
-velocity = pytest.importorskip("components.vtm.velocity")
+from components.vtm.solver import SolverOptions, VorticitySolver
 
 R = 1.0
 SIGMA = 0.25           # R / sigma = 4 (the task asks for >= 3; see docs/wake_transport.md)
@@ -59,8 +57,8 @@ def test_ring_travels_at_saffman_speed():
     omega[0] = -w * x[1] / rs
     omega[1] = w * x[0] / rs
     u_s = saffman_speed(GAMMA, R, SIGMA)
-    solver = velocity.FreeSpaceVelocity(grid)
-    tr = VorticityTransport(grid, "superbee", cfl=0.5)
+    # W's and V's solver (components/vtm/solver.py), their default coupling and stretching
+    solver = VorticitySolver(grid, SolverOptions(cfl=0.5, max_substeps=1000))
 
     def centroid(om):
         wt = (-om[0] * x[1] + om[1] * x[0]) / rs
@@ -70,12 +68,8 @@ def test_ring_travels_at_saffman_speed():
     v_m = GAMMA / (2.0 * math.pi * r_m) * (1.0 - math.exp(-(r_m / SIGMA) ** 2))
     t_end = 2.0 * math.pi * r_m / v_m
     z0 = centroid(omega)
-    t = 0.0
-    while t < t_end - 1e-12:
-        vel = solver.velocity(omega)
-        vel[2] -= u_s
-        dt = min(tr.max_stable_dt(vel), t_end - t)
-        tr.step(omega, vel, dt)
-        t += dt
+    solver.advance(omega, 0.0, t_end, uniform=(0.0, 0.0, -u_s))
     speed = (centroid(omega) - z0) / t_end + u_s
+    # measured 0.9961 of Saffman (gradient stretching, extrapolated coupling; 0.9963 with the
+    # conservative form, 0.9956 with the old loop that lagged v(omega) by a step)
     assert speed == pytest.approx(u_s, rel=0.05)
