@@ -12,9 +12,8 @@ components' default grids, for V's grid along x
 - xlong: [-9, 7.5];
 
 with each reference motion, and prints the mean response and the core displacement at V's
-middle station. The exchange lattice covers V's grid in every case (a free V refuses a grid
-beyond it); W gives the nodes beyond its own grid the Biot-Savart velocity of its vorticity
-(stretching the lattice that way changed dC_T/C_T* by 0.001 when it was optional). About
+middle station. Beyond the exchange lattice V receives no external velocity (it is the wake's,
+confined to W's grid; stretching the lattice as well changed dC_T/C_T* by 0.001, measured). About
 5-15 minutes a case on 2 cores. Usage:
 
     .venv/bin/python scenarios/vortex_domain_study.py [--mu 0.05] [--out results/vortex_domain]
@@ -35,9 +34,7 @@ HERE = Path(__file__).resolve().parent
 DOMAINS = {
     "short": {"vortex": {"grid_x0": -3.0, "grid_nx": 30}},
     "default": {},
-    # a free V needs the exchange lattice over its grid (W's velocity reaches V only there)
-    "xlong": {"vortex": {"grid_x0": -9.0, "grid_nx": 110},
-              "build": {"lattice_origin_x": -9.0, "lattice_nx": 67}},
+    "xlong": {"vortex": {"grid_x0": -9.0, "grid_nx": 110}},
 }
 CASES = ["short-ends", "short-fixed", "default-ends", "default-fixed", "xlong-ends", "frozen"]
 

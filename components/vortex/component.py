@@ -175,30 +175,6 @@ class VortexComponent(Component):
         if not config.lattice_spacing > 0:
             raise ValueError(f"{k}.validate_config: lattice_spacing={config.lattice_spacing!r} "
                              f"must be positive")
-        if not config.frozen:
-            cls._check_lattice_covers_grid(config)
-
-    @staticmethod
-    def _check_lattice_covers_grid(config: VortexConfig) -> None:
-        """Free mode: v_ext reaches V's grid only through the lattice and would be zero beyond
-        it (lattice_transfer.lattice_to_grid), a jump that the tilting term turns into a source,
-        so the lattice must cover every cell centre of V's grid (W supplies its velocity at
-        nodes beyond its own grid by Biot-Savart, lattice_transfer.lattice_average)."""
-        h = config.grid_h
-        for d in "xyz":
-            lo = getattr(config, f"grid_{d}0")
-            n = getattr(config, f"grid_n{d}")
-            c_lo, c_hi = lo + 0.5 * h, lo + (n - 0.5) * h
-            l_lo = getattr(config, f"lattice_origin_{d}")
-            l_hi = l_lo + (getattr(config, f"lattice_n{d}") - 1) * config.lattice_spacing
-            tol = 1e-9 * h
-            if l_lo > c_lo + tol or l_hi < c_hi - tol:
-                raise ValueError(
-                    f"Vortex.validate_config: in free mode the exchange lattice must cover V's "
-                    f"grid (the wake's velocity reaches V only on it), but along {d} the lattice "
-                    f"spans [{l_lo:.6g}, {l_hi:.6g}] (lattice_origin_{d}={l_lo!r}, lattice_n{d}="
-                    f"{getattr(config, f'lattice_n{d}')!r}) and V's cell centres "
-                    f"[{c_lo:.6g}, {c_hi:.6g}] (grid_{d}0={lo!r}, grid_n{d}={n!r})")
 
     @staticmethod
     def solver_options(config: VortexConfig) -> SolverOptions:

@@ -113,19 +113,16 @@ class ExchangeLatticeConfig:
     (their Configs inherit them) and read by fmus/config.py for the default build, so that W and
     V built from defaults agree. All structural: they fix the size of the v_ext and v_lattice
     blocks. The default covers the wake's default grid (x in [-3, 1.5], y in [-1.6, 1.6],
-    z in [-2.5, 1]) and the free vortex's default grid (x in [-5.25, 5.25], cell centres
-    y in [-1.575, 1.575], z in [-2.475, 0.975]), which V's free mode requires, with nodes every
-    0.25 R, about two nodes a vortex core radius (0.45 R). W gives the nodes beyond its own grid
-    the Biot-Savart velocity of its vorticity."""
+    z in [-2.5, 1]) with nodes every 0.25 R, about two nodes a vortex core radius (0.45 R)."""
 
-    lattice_origin_x: float = param(-5.25, "R", "exchange lattice: node (0, 0, 0), x",
+    lattice_origin_x: float = param(-3.0, "R", "exchange lattice: node (0, 0, 0), x",
                                     structural=True)
     lattice_origin_y: float = param(-1.6, "R", "exchange lattice: node (0, 0, 0), y",
                                     structural=True)
     lattice_origin_z: float = param(-2.5, "R", "exchange lattice: node (0, 0, 0), z",
                                     structural=True)
     lattice_spacing: float = param(0.25, "R", "exchange lattice: node spacing", structural=True)
-    lattice_nx: int = param(43, "1", "exchange lattice: nodes along x (-5.25 .. 5.25)",
+    lattice_nx: int = param(19, "1", "exchange lattice: nodes along x (-3.0 .. 1.5)",
                             structural=True)
     lattice_ny: int = param(14, "1", "exchange lattice: nodes along y (-1.6 .. 1.65)",
                             structural=True)

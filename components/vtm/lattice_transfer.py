@@ -113,7 +113,8 @@ def _lattice_average_kernel(field, sx, wx, sy, wy, sz, wz, out):
 
 def lattice_average(field: np.ndarray, grid: Grid, lattice: Lattice,
                     omega: np.ndarray | None = None,
-                    reconstruction: str = "linear", theta: float = 0.15) -> np.ndarray:
+                    reconstruction: str = "linear", theta: float = 0.15,
+                    far_field: bool = False) -> np.ndarray:
     """Mean of the cell-centred field over the cube of side lattice.spacing centred at each
     lattice node, shape (nL, 3) in the lattice's C node order.
 
@@ -121,13 +122,14 @@ def lattice_average(field: np.ndarray, grid: Grid, lattice: Lattice,
     uses), exact for linear fields for any spacing / h. "constant": weights are the overlap
     volumes of the cells with the cube (exact for linear fields only when spacing / h is an
     integer). Both filter out scales below the lattice spacing (no aliasing of tip vortices).
-    Without omega, a cube partly outside the grid is averaged over its part inside and a node
-    whose cube misses the grid gets 0. With omega (use this when field is omega's velocity, the
-    free-space velocity of omega everywhere), a node whose cube is a fraction f inside the grid
-    gets f (mean over the inside part) + (1 - f) ``induced_velocity_direct(omega, theta=theta)``
-    at the node: the Biot-Savart velocity outside the grid, blended continuously across the
-    grid's faces (f goes from 1 to 0 over one lattice spacing), so that a lattice reaching
-    beyond the grid never sees a jump or a zero there (tests/wake/test_fields.py).
+    A cube partly outside the grid is averaged over its part inside; a node whose cube misses
+    the grid gets ``induced_velocity_direct(omega, theta=theta)`` at the node if omega is given
+    (use this when field is omega's velocity), else 0.
+    far_field=True (needs omega): a node whose cube is a fraction f inside the grid gets
+    f (mean over the inside part) + (1 - f) Biot-Savart velocity at the node, so the values are
+    continuous across the grid's faces (f goes from 1 to 0 over one lattice spacing) instead of
+    stepping from the partial mean to the point value (tests/wake/test_component.py). It costs a
+    treecode evaluation at every node whose cube is not inside the grid.
     """
     if reconstruction not in _RECON:
         raise ValueError(f"lattice_average: reconstruction={reconstruction!r} is not one "
@@ -147,8 +149,10 @@ def lattice_average(field: np.ndarray, grid: Grid, lattice: Lattice,
     out = np.zeros((lattice.n_nodes, 3))
     _lattice_average_kernel(field, sx, wx, sy, wy, sz, wz, out)
     missing = (ex[:, None, None] | ey[None, :, None] | ez[None, None, :]).ravel()
-    if omega is None:
-        out[missing] = 0.0
+    if omega is None or not far_field:
+        if np.any(missing):
+            out[missing] = 0.0 if omega is None else induced_velocity_direct(
+                omega, grid, lattice.nodes()[missing], theta=theta)
         return out
     inside = [_inside_fraction(lattice, grid, ax) for ax in range(3)]
     frac = (inside[0][:, None, None] * inside[1][None, :, None] * inside[2][None, None, :]).ravel()

@@ -99,6 +99,11 @@ class WakeConfig(ExchangeLatticeConfig):
                                     "end of the step that reaches every multiple of this time "
                                     "(default half a revolution; 0 = never)")
     max_substeps: int = param(64, "1", "most CFL sub-steps allowed in one communication step")
+    lattice_far_field: bool = param(False, "", "v_lattice at nodes whose averaging cube is "
+                                    "partly or wholly outside the grid: blend the inside mean "
+                                    "with the Biot-Savart velocity, continuous across the faces "
+                                    "(costly: a treecode evaluation at each such node, "
+                                    "docs/wake.md 'Lattice')")
     coupling: str = param("extrapolated", "", "second-order omega -> v coupling of a sub-step "
                           "(components/vtm/solver.py): 'midpoint' predictor or 'extrapolated' "
                           "from the two previous sub-steps", choices=COUPLINGS)
@@ -315,8 +320,9 @@ class WakeComponent(Component):
         # so do lattice nodes whose averaging cube misses the grid
         self.outputs["v_probe"][:] = velocity_at(vel, self.omega, self.grid,
                                                  probes).ravel()
-        self.outputs["v_lattice"][:] = lattice_average(vel, self.grid, self.lattice,
-                                                       omega=self.omega).ravel()
+        self.outputs["v_lattice"][:] = lattice_average(
+            vel, self.grid, self.lattice, omega=self.omega,
+            far_field=self.config.lattice_far_field).ravel()
         for name, arr in self.outputs.items():
             if not np.all(np.isfinite(arr)):
                 bad = int(np.flatnonzero(~np.isfinite(arr))[0])

@@ -3,8 +3,7 @@ process, bit for bit.
 
 The case: graph ``level0`` (Eq. 16: A, W and a free V all live), advance ratio 0.1, positive
 vortex, on the coarsest grid the components accept around the disc: wake cells h = 0.25 R
-(12 x 12 x 10), vortex cells 0.5 R (8 x 8 x 8), a 0.5 R exchange lattice (9 x 9 x 9, covering
-V's grid, as a free V requires), 6
+(12 x 12 x 10), vortex cells 0.5 R (8 x 8 x 8), a 0.5 R exchange lattice (7 x 7 x 7), 6
 stations a blade, 12 steps a revolution (the coarsest the run file accepts with 3 blades and
 the blade-passage filter, >= 8 and a multiple of N). Protocol (``orchestrator.run.Case``): 1
 spin-up revolution, trim iterations of 1 revolution (at most 2, so the rotor is re-trimmed
@@ -43,7 +42,7 @@ RUN = {
              "settle_revs": 1, "window_revs": 2},
     "build": {"n_blades": 3, "n_stations": 6, "lattice_origin_x": -1.5,
               "lattice_origin_y": -1.5, "lattice_origin_z": -2.0, "lattice_spacing": 0.5,
-              "lattice_nx": 9, "lattice_ny": 9, "lattice_nz": 9},
+              "lattice_nx": 7, "lattice_ny": 7, "lattice_nz": 7},
     "wake": {"grid_x0": -1.5, "grid_y0": -1.5, "grid_z0": -1.75, "grid_h": 0.25,
              "grid_nx": 12, "grid_ny": 12, "grid_nz": 10},
     "vortex": {"grid_x0": -1.5, "grid_y0": -1.5, "grid_z0": -2.0, "grid_h": 0.5,

@@ -14,8 +14,8 @@ from components.vtm.deposition import deposit_filaments
 from components.wake import WakeComponent, WakeConfig
 
 # A small grid around the disc (h = 0.1): x, y in [-1.2, 1.2], z in [-0.8, 0.8]; the lattice
-# (x, y in [-1.25, 1.25], z in [-0.75, 0.75]) covers every cell centre; the nodes on its faces
-# have averaging cubes partly outside the grid and get part of their velocity by the treecode
+# (x, y in [-1.25, 1.25], z in [-0.75, 0.75]) covers every cell centre, and every node's
+# averaging cube overlaps the grid, so no node needs the (slow) direct Biot-Savart sum
 SMALL = dict(grid_x0=-1.2, grid_y0=-1.2, grid_z0=-0.8, grid_h=0.1, grid_nx=24, grid_ny=24,
              grid_nz=16, lattice_origin_x=-1.25, lattice_origin_y=-1.25, lattice_origin_z=-0.75,
              lattice_spacing=0.5, lattice_nx=6, lattice_ny=6, lattice_nz=4, n_blades=2,
@@ -278,19 +278,20 @@ def test_hover_downwash_against_momentum_theory():
 
 
 def test_wake_velocity_on_the_lattice_is_continuous_across_the_grid_edge():
-    # V's grid reaches beyond W's (issue 10 item 3): W's v_lattice must be W's free-space
-    # velocity there, not zero, and must not jump at W's grid faces. A ring (Gamma 0.1, radius
-    # 0.4) at x = 0.6, 0.4 R inside the face x = 1.2 of the small grid; a lattice line
-    # (y = 0.6, z = 0.4, at least 0.4 R from the ring) of spacing 0.1 from x = 0 to 3 crosses
-    # that face. Reference: the exact direct Biot-Savart sum
-    # of the same cell vorticity at the nodes (theta = 0), independent of the grid solve.
-    # Inside, v_lattice is the cube mean of the FFT solve (the mean differs from the point value
-    # by s^2/24 lap v, and the solve from the midpoint-rule sum by O(h^2)); beyond the face it
-    # is the treecode (4e-4 relative); across the face the two are blended over one spacing.
+    # V's grid reaches beyond W's (issue 10 item 3): with lattice_far_field, W's v_lattice must
+    # be W's free-space velocity there, not zero, and must not jump at W's grid faces. A ring
+    # (Gamma 0.1, radius 0.4) at x = 0.6, 0.4 R inside the face x = 1.2 of the small grid; a
+    # lattice line (y = 0.6, z = 0.4, at least 0.4 R from the ring) of spacing 0.1 from x = 0
+    # to 3 crosses that face. Reference: the exact direct Biot-Savart sum of the same cell
+    # vorticity at the nodes (theta = 0), independent of the grid solve. Inside, v_lattice is
+    # the cube mean of the FFT solve (the mean differs from the point value by s^2/24 lap v,
+    # and the solve from the midpoint-rule sum by O(h^2)); beyond the face it is the treecode
+    # (4e-4 relative); across the face the two are blended over one spacing.
     from components.vtm.biot_savart import induced_velocity_direct
 
     cfg = small(lattice_origin_x=0.0, lattice_origin_y=0.6, lattice_origin_z=0.4,
-                lattice_spacing=0.1, lattice_nx=31, lattice_ny=2, lattice_nz=2)
+                lattice_spacing=0.1, lattice_nx=31, lattice_ny=2, lattice_nz=2,
+                lattice_far_field=True)
     comp = WakeComponent(cfg)
     start_with(comp, ring(comp, gamma=0.1, radius=0.4, centre=(0.6, 0.0, 0.0)))
     v_lat = comp.outputs["v_lattice"].reshape(31, 2, 2, 3)[:, 0, 0]

@@ -49,16 +49,3 @@ def test_components_are_configurations_of_the_one_solver():
                                                                             "extrapolated")
     assert ow.source == "deposit:cic" and ov.source == "perturbation"
     assert ov.project_interval == 0.0 and ow.project_interval > 0.0
-
-
-def test_free_vortex_needs_the_lattice_over_its_grid():
-    # the wake's velocity reaches V only on the exchange lattice, zero beyond it (issue 10 item
-    # 3): a free V whose grid reaches beyond the lattice is refused, naming the lattice field;
-    # the old default lattice (x in [-3, 1.5]) against V's default grid (x in [-5.25, 5.25])
-    old = dict(lattice_origin_x=-3.0, lattice_nx=19)
-    with pytest.raises(ValueError, match=r"along x the lattice spans \[-3, 1.5\] "
-                       r"\(lattice_origin_x=-3.0, lattice_nx=19\)"):
-        VortexComponent.validate_config(VortexConfig(frozen=False, **old))
-    VortexComponent.validate_config(VortexConfig(frozen=True, **old))  # frozen V ignores v_ext
-    VortexComponent.validate_config(VortexConfig(frozen=False))         # the defaults agree
-    WakeComponent.validate_config(WakeConfig(convect_by_external=True))
