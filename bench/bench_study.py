@@ -38,7 +38,7 @@ def _master(case, graph_conns, nodes):
             (case.rotor, "theta1s"): np.radians(-1.5)}
     replays = {}
     for c in graph_conns:
-        if c.mode == "frozen":
+        if c.mode == "replay":
             size = nodes[c.dst].port_size(c.dst_port, "input")
             replays[c] = np.zeros((case.spr, size))
     return Master(nodes, graph_conns, case.dt, case.spr, controls=ctrl, replays=replays)
@@ -54,7 +54,7 @@ def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
     gg = g.trim_graph() if which == "trim" else g
     conns = gg.resolve()
     needed = case._needed(conns) if which != "trim" else set(gg.nodes)
-    conns = [c for c in conns if c.dst in needed and (c.src in needed or c.mode == "frozen")]
+    conns = [c for c in conns if c.dst in needed and (c.src in needed or c.mode == "replay")]
     nodes = {n: case.make_node(n) for n in needed}
     m = _master(case, conns, nodes)
     m.initialize(0.0)

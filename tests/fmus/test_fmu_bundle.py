@@ -150,7 +150,7 @@ CASES = {
              {"ll_x0": x0.ravel(), "ll_x1": x1.ravel(), "ll_gamma": np.full(NB * NS, 0.01),
               "probe_x": (0.5 * (x1[:, 1:] + x1[:, :-1])).ravel()}),
     # V frozen (Eq. 21): one probe on the core radius on the advancing side
-    "Vortex": ({"frozen": True}, {"probe_x": np.r_[0.0, -0.4484, 0.0,
+    "Vortex": ({"free": False}, {"probe_x": np.r_[0.0, -0.4484, 0.0,
                                                    np.zeros(3 * NB * NS - 3)]}),
 }
 

@@ -38,7 +38,7 @@ CASES = {
     "Wake": ({"grid_x0": -1.25, "grid_y0": -1.25, "grid_z0": -1.0, "grid_h": 0.25,
               "grid_nx": 10, "grid_ny": 10, "grid_nz": 8, "mu": 0.05,
               "convect_by_external": True}, _wake_inputs),
-    "Vortex": ({"frozen": False, "grid_x0": -1.0, "grid_y0": -1.4, "grid_z0": -1.4,
+    "Vortex": ({"free": True, "grid_x0": -1.0, "grid_y0": -1.4, "grid_z0": -1.4,
                 "grid_h": 0.2, "grid_nx": 10, "grid_ny": 14, "grid_nz": 14},
                lambda t: {"probe_x": blade_nodes(t + DT)[:, 1:].ravel(),
                           "v_ext": np.tile([0.0, 0.01, 0.0], 27) + V_EXT}),

@@ -52,7 +52,7 @@ def test_vortex_follows_the_field_of_a_second_parallel_vortex():
     # vortex at the lattice nodes, as W would deliver it. Ten macro steps to t = 10: the vortex
     # moves 0.20 R (0.125 rad round the orbit).
     prof2, centre2 = _second_vortex()
-    cfg = VortexConfig(profile="lamb-oseen", frozen=False, mu=0.05, grid_x0=-2.4, grid_y0=-2.4,
+    cfg = VortexConfig(profile="lamb-oseen", free=True, mu=0.05, grid_x0=-2.4, grid_y0=-2.4,
                        grid_z0=-2.4, grid_h=H, grid_nx=32, grid_ny=32, grid_nz=32,
                        lattice_origin_x=-2.5, lattice_origin_y=-2.5, lattice_origin_z=-2.5,
                        lattice_spacing=0.25, lattice_nx=21, lattice_ny=21, lattice_nz=21,
@@ -106,7 +106,7 @@ def _kelvin_wave_rate(ka: float, t_end: float, n_macro: int = 10, amplitude: flo
     r0, h = 0.4, 0.15
     k = ka / r0
     nx, ny = int(round(1.5 * 2.0 * np.pi / k / h)), 20
-    cfg = VortexConfig(profile="lamb-oseen", frozen=False, mu=0.0, grid_x0=-0.5 * nx * h,
+    cfg = VortexConfig(profile="lamb-oseen", free=True, mu=0.0, grid_x0=-0.5 * nx * h,
                        grid_y0=-0.5 * ny * h, grid_z0=-0.5 * ny * h, grid_h=h, grid_nx=nx,
                        grid_ny=ny, grid_nz=ny, lattice_origin_x=-0.5 * nx * h,
                        lattice_origin_y=-0.5 * ny * h, lattice_origin_z=-0.5 * ny * h,
