@@ -47,7 +47,7 @@ def _master(case, graph_conns, nodes):
 def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
     """s/rev and CPU/wall of one configuration: 'trim' (A + W) or 'level0' .. 'level3'."""
     from orchestrator.graph import load_graph
-    from orchestrator.run import Case
+    from orchestrator.protocol import Case
 
     g = load_graph("level2" if which == "trim" else which)
     case = Case(cfg, g, MU, "positive")
@@ -113,7 +113,7 @@ def two_worker_speedup(run: str, revs: float, warmup: float) -> dict:
 
 
 def main(argv=None) -> dict:
-    from orchestrator.run import load_run_config
+    from orchestrator.runfile import load_run_config
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", default=str(ROOT / "scenarios" / "default.toml"))
