@@ -154,11 +154,13 @@ class Case:
 
     def initial_controls(self) -> tuple[float, float, float]:
         """The first guess of the trim: the classical collective for C_T*, zero cyclic
-        (components.rotor.trim.initial_controls)."""
+        (components.rotor.trim.initial_controls), or the held cyclic when the trim holds it."""
         from components.rotor.trim import initial_controls
 
-        return tuple(float(c) for c in initial_controls(self.rotor_config(), self.cfg.targets.CT,
-                                                        cyclic=False))
+        th0 = float(initial_controls(self.rotor_config(), self.cfg.targets.CT, cyclic=False)[0])
+        if self.cfg.targets.cyclic == "fixed":
+            return (th0, *(float(c) for c in self.cfg.targets.held))
+        return (th0, 0.0, 0.0)
 
     def make_rotor_inprocess(self):
         cls = self.classes["Rotor"]
@@ -287,7 +289,8 @@ class Case:
                 ext = PeriodicInflow(np.arange(spr) * self.dt, inflow)
             res = trim(self.make_rotor_inprocess().config, cfg.targets.CT, external_inflow=ext,
                        steps_per_rev=spr, tol_ct=0.5 * cfg.targets.tol_ct,
-                       tol_beta=0.5 * cfg.targets.tol_beta, initial=controls)
+                       tol_beta=0.5 * cfg.targets.tol_beta, initial=controls,
+                       cyclic=cfg.targets.cyclic)
             return (res.theta0, res.theta1c, res.theta1s)
         return trim_rotor_node(self.make_node(self.rotor), cfg.targets, spr, inflow, controls)
 

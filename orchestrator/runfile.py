@@ -133,7 +133,8 @@ class RunConfig:
 _TOP_KEYS = {"description", "components", "mode", "fmu_dir", "cases", "time", "trim", "build",
              "rotor", "wake", "vortex", "output"}
 _CASE_KEYS = {"levels", "graphs", "mu", "senses"}
-_TRIM_KEYS = {"CT", "tol_CT", "tol_beta_deg", "rotor_trim"}
+_TRIM_KEYS = {"CT", "tol_CT", "tol_beta_deg", "rotor_trim", "cyclic", "theta1c_deg",
+              "theta1s_deg"}
 #: how the rotor alone is trimmed in the recorded inflow (orchestrator/trim.py): "library" in
 #: process with components.rotor.trim (the fast path), "master" through the master's calls on
 #: the run's rotor node (an FMU in FMI mode: any rotor FMU with A's ports), "auto": "library"
@@ -222,6 +223,23 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
         tol_ct=_float_in(f"{where} [trim] tol_CT", trim.get("tol_CT", 0.002), 0.0, 0.1, True),
         tol_beta=np.radians(_float_in(f"{where} [trim] tol_beta_deg",
                                       trim.get("tol_beta_deg", 0.02), 0.0, 5.0, True)))
+
+    # cyclic: "trim" to zero cyclic flapping, or "fixed" at theta1c_deg, theta1s_deg (the
+    # collective alone trims the thrust, the flapping is free: the paper's Fig. 2)
+    from components.rotor.trim import CYCLIC_MODES
+
+    cyclic = trim.get("cyclic", "trim")
+    if cyclic not in CYCLIC_MODES:
+        raise RunConfigError(f"{where} [trim] cyclic = {cyclic!r} is not one of "
+                             f"{list(CYCLIC_MODES)}")
+    held = [k for k in ("theta1c_deg", "theta1s_deg") if k in trim]
+    if held and cyclic != "fixed":
+        raise RunConfigError(f"{where} [trim] {held[0]} = {trim[held[0]]!r}: a held cyclic "
+                             f"needs cyclic = \"fixed\"")
+    targets.cyclic = cyclic
+    targets.held = tuple(float(np.radians(_float_in(f"{where} [trim] {k}", trim.get(k, 0.0),
+                                                    -20.0, 20.0))) for k in
+                         ("theta1c_deg", "theta1s_deg"))
 
     rotor_trim = trim.get("rotor_trim", "auto")
     if rotor_trim not in ROTOR_TRIMS:

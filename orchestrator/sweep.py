@@ -258,7 +258,9 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                     common = {"mode": cfg.mode, "components": cfg.components,
                               "time": dataclasses.asdict(cfg.time),
                               "targets": {"CT": cfg.targets.CT, "tol_ct": cfg.targets.tol_ct,
-                                          "tol_beta": float(cfg.targets.tol_beta)},
+                                          "tol_beta": float(cfg.targets.tol_beta),
+                                          "cyclic": cfg.targets.cyclic,
+                                          "held": list(cfg.targets.held)},
                               "snapshots": cfg.output.snapshots, "code": version,
                               "introduce": introduce}
                     resolved = {"graph": g.name, "connections": sorted(str(c) for c in

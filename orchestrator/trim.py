@@ -14,7 +14,9 @@ Step 2 is the rotor library's iteration (``components.rotor.trim_plant``): in pr
 library's rotor with a ``PeriodicInflow`` (the fast path), or on any rotor node through the
 master's FMI calls (``NodePlant``: inputs, outputs, steps, FMU state save/restore).
 
-Targets: |C_T/C_T* - 1| < tol_ct, |beta1c|, |beta1s| < tol_beta (rad).
+Targets: |C_T/C_T* - 1| < tol_ct, |beta1c|, |beta1s| < tol_beta (rad); with the cyclic held
+(``TrimTargets.cyclic = "fixed"``, Harris's experiment of the paper's Fig. 2) only the collective
+is trimmed, to |C_T/C_T* - 1| < tol_ct, the cyclic stays at ``held`` and the flapping is free.
 """
 
 from __future__ import annotations
@@ -35,12 +37,17 @@ class TrimTargets:
     CT: float = 0.00449
     tol_ct: float = 0.002          # relative
     tol_beta: float = np.radians(0.02)
+    #: "trim": the cyclic trims beta1c = beta1s = 0; "fixed": the cyclic is held at ``held``
+    cyclic: str = "trim"
+    held: tuple = (0.0, 0.0)       # (theta1c, theta1s) in rad when cyclic == "fixed"
 
     def errors(self, m: dict) -> np.ndarray:
         return np.array([m["CT"] / self.CT - 1.0, m["beta1c"], m["beta1s"]])
 
     def met(self, m: dict) -> bool:
         e = self.errors(m)
+        if self.cyclic == "fixed":
+            return bool(abs(e[0]) < self.tol_ct)
         return bool(abs(e[0]) < self.tol_ct and abs(e[1]) < self.tol_beta
                     and abs(e[2]) < self.tol_beta)
 
@@ -119,7 +126,7 @@ def trim_rotor_node(node, targets: TrimTargets, steps_per_rev: int, inflow: np.n
     plant = NodePlant(node, steps_per_rev, inflow, controls0)
     try:
         x, _, _, _, _ = trim_plant(plant, targets.CT, controls0, tol_ct=0.5 * targets.tol_ct,
-                                   tol_beta=0.5 * targets.tol_beta)
+                                   tol_beta=0.5 * targets.tol_beta, cyclic=targets.cyclic)
     finally:
         plant.terminate()
     return tuple(float(c) for c in x)

@@ -1,11 +1,14 @@
-"""Trim of the rotor A: collective and cyclic for a target C_T with zero cyclic flapping.
+"""Trim of the rotor A: collective and cyclic for a target C_T with zero cyclic flapping, or
+the collective alone for the target C_T with the cyclic held (``cyclic="fixed"``: Harris's
+experiment of the paper's Fig. 2, the flapping then left free).
 
 Newton iteration on revolution-averaged quantities of the rotor itself (no separate model):
 unknowns (theta0, theta1c, theta1s), residuals (C_T / C_T* - 1, beta1c, beta1s), with beta1c,
 beta1s the multi-blade first harmonics in the shaft frame. Each evaluation runs the rotor, from
 its current state, until the revolution averages stop changing; the Jacobian is estimated by
 forward differences from the rotor (perturbing each control from the settled state and
-restoring the state afterwards) and updated by Broyden's rule between re-estimates.
+restoring the state afterwards) and updated by Broyden's rule between re-estimates. With the
+cyclic held the same iteration runs on theta0 -> C_T alone (a 1 x 1 system).
 
 Any inflow source works: the rotor's own models ('uniform', 'dynamic'), whatever the caller has
 put in its v_wake input, or a FROZEN external inflow replayed periodically in azimuth
@@ -30,6 +33,8 @@ from components.rotor.kernels import momentum_inflow
 TWO_PI = 2.0 * math.pi
 #: order of the revolution-averaged quantities returned by run_revolutions
 AVERAGED = ("CT", "CQ", "beta0", "beta1c", "beta1s")
+#: what the trim does with the cyclic: "trim" it to zero cyclic flapping, or hold it "fixed"
+CYCLIC_MODES = ("trim", "fixed")
 
 
 class PeriodicInflow:
@@ -213,8 +218,10 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
          steps_per_rev: int = 72, tol_ct: float = 0.001, tol_beta: float = math.radians(0.01),
          max_iter: int = 20, fd_step: float = math.radians(0.25),
          max_control_step: float = math.radians(4.0), initial=None,
-         max_settle_revs: int = 60) -> TrimResult:
-    """Trim the rotor to C_T = target_CT with beta1c = beta1s = 0 (shaft frame).
+         max_settle_revs: int = 60, cyclic: str = "trim") -> TrimResult:
+    """Trim the rotor to C_T = target_CT with beta1c = beta1s = 0 (shaft frame), or with
+    cyclic="fixed" to C_T = target_CT alone, the cyclic held at ``initial``'s (zero by default)
+    and beta1c, beta1s whatever the rotor settles to.
 
     rotor: a RotorConfig (a fresh component is built and initialised) or a RotorComponent
     (trimmed in place: on return its control inputs hold the trim and its state is the settled
@@ -222,7 +229,8 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
     PeriodicInflow, applied before every step; without it the v_wake input is left as set.
     Converged when |C_T / C_T* - 1| < tol_ct and |beta1c|, |beta1s| < tol_beta (radians); the
     defaults are half the project's acceptance (0.2 %, 0.02 deg), leaving margin for it.
-    initial: starting controls (theta0, theta1c, theta1s); default the classical estimate.
+    initial: starting controls (theta0, theta1c, theta1s); default the classical estimate
+    (with cyclic="fixed": its collective and zero cyclic).
     """
     if not (math.isfinite(target_CT) and target_CT > 0.0):
         raise ValueError(f"Rotor.trim: target_CT={target_CT!r} must be positive and finite")
@@ -240,8 +248,11 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
             None, comp.inputs["v_wake"].size):
         raise ValueError(f"Rotor.trim: external_inflow gives blocks of {external_inflow.size} "
                          f"values, v_wake has {comp.inputs['v_wake'].size}")
+    if cyclic not in CYCLIC_MODES:
+        raise ValueError(f"Rotor.trim: cyclic={cyclic!r} is not one of {list(CYCLIC_MODES)}")
     x = np.asarray(initial if initial is not None
-                   else initial_controls(comp.config, target_CT), dtype=float).copy()
+                   else initial_controls(comp.config, target_CT, cyclic=cyclic == "trim"),
+                   dtype=float).copy()
     if x.shape != (3,) or not np.all(np.isfinite(x)):
         raise ValueError(f"Rotor.trim: initial controls {x!r} must be three finite numbers")
 
@@ -254,7 +265,7 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
     x, avg, it, ok, history = trim_plant(plant, target_CT, x, tol_ct=tol_ct, tol_beta=tol_beta,
                                          max_iter=max_iter, fd_step=fd_step,
                                          max_control_step=max_control_step,
-                                         max_settle_revs=max_settle_revs)
+                                         max_settle_revs=max_settle_revs, cyclic=cyclic)
     return TrimResult(controls=(float(x[0]), float(x[1]), float(x[2])), CT=avg["CT"],
                       CQ=avg["CQ"], beta0=avg["beta0"], beta1c=avg["beta1c"],
                       beta1s=avg["beta1s"], iterations=it, converged=ok,
@@ -264,14 +275,19 @@ def trim(rotor: RotorConfig | RotorComponent, target_CT: float = 0.00449, *,  # 
 def trim_plant(plant, target_CT: float, initial, *, tol_ct: float = 0.001,  # noqa: N803
                tol_beta: float = math.radians(0.01), max_iter: int = 20,
                fd_step: float = math.radians(0.25), max_control_step: float = math.radians(4.0),
-               max_settle_revs: int = 60):
+               max_settle_revs: int = 60, cyclic: str = "trim"):
     """The trim iteration of the module docstring on any rotor seen through a plant: an object
     with ``set_controls(v)``, ``revolution()`` (the averages of AVERAGED over one more
     revolution) and ``get_state()`` / ``set_state(s)`` (``get_state`` may return None when the
     rotor cannot save its state: the Jacobian's perturbed runs then continue from each other,
     which the settling to ``settle_average``'s tolerance makes harmless). The plant is
-    initialised and holds ``initial``. Returns (controls, averages, iterations, converged,
+    initialised and holds ``initial``. cyclic="fixed": only theta0 moves, to meet C_T alone,
+    the cyclic stays at ``initial``'s. Returns (controls, averages, iterations, converged,
     history); on return the plant holds the trimmed controls."""
+    if cyclic not in CYCLIC_MODES:
+        raise ValueError(f"Rotor.trim: cyclic={cyclic!r} is not one of {list(CYCLIC_MODES)}")
+    # the unknowns and residuals that take part: all three, or theta0 -> C_T alone
+    act = [0, 1, 2] if cyclic == "trim" else [0]
     x = np.asarray(initial, dtype=float).copy()
     settle = {"tol_ct": 0.05 * tol_ct * target_CT, "tol_beta": 0.05 * tol_beta,
               "max_revs": max_settle_revs}
@@ -279,20 +295,22 @@ def trim_plant(plant, target_CT: float, initial, *, tol_ct: float = 0.001,  # no
     def evaluate(v):
         plant.set_controls(v)
         avg = settle_average(plant, **settle)
-        res = np.array([avg["CT"] / target_CT - 1.0, avg["beta1c"], avg["beta1s"]])
+        res = np.array([avg["CT"] / target_CT - 1.0, avg["beta1c"], avg["beta1s"]])[act]
         return res, avg
 
     def converged(res):
-        return abs(res[0]) < tol_ct and abs(res[1]) < tol_beta and abs(res[2]) < tol_beta
+        return bool(np.all(np.abs(res) < scale))
+
+    scale = _scale(tol_ct, tol_beta)[act]
 
     def jacobian(v, res0):
         base = plant.get_state()
-        jac = np.empty((3, 3))
-        for i in range(3):
+        jac = np.empty((len(act), len(act)))
+        for j, i in enumerate(act):
             vp = v.copy()
             vp[i] += fd_step
             res_i, _ = evaluate(vp)
-            jac[:, i] = (res_i - res0) / fd_step
+            jac[:, j] = (res_i - res0) / fd_step
             if base is not None:
                 plant.set_state(base)
         plant.set_controls(v)
@@ -315,12 +333,12 @@ def trim_plant(plant, target_CT: float, initial, *, tol_ct: float = 0.001,  # no
         big = np.max(np.abs(dx))
         if big > max_control_step:
             dx *= max_control_step / big
-        x_new = x + dx
+        x_new = x.copy()
+        x_new[act] += dx
         res_new, avg = evaluate(x_new)
         history.append({"controls": x_new.copy(), "residual": res_new.copy(),
                         "revs": avg["revs"]})
-        if np.linalg.norm(res_new / _scale(tol_ct, tol_beta)) \
-                > 0.7 * np.linalg.norm(res / _scale(tol_ct, tol_beta)):
+        if np.linalg.norm(res_new / scale) > 0.7 * np.linalg.norm(res / scale):
             jac = None   # poor progress: re-estimate the Jacobian at the new point
         else:
             df = res_new - res

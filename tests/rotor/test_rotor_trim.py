@@ -219,3 +219,39 @@ def test_probe_prediction_in_forward_flight(timing, ahead):
     actual = 0.5 * (nodes[:, 1:] + nodes[:, :-1])
     err = np.max(np.abs(published.reshape(3, 20, 3) - actual))
     assert err < 0.1 * (ahead * dt) ** 3 / 6 * 1.5, err    # 1.5: margin on the amplitude
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.15])
+def test_collective_only_trim_holds_the_cyclic_and_meets_the_thrust(mu):
+    """cyclic="fixed" (Harris's experiment, the paper's Fig. 2): only theta0 moves. Expected
+    values from the trim's own definition, not from an earlier run: (1) the held cyclic comes
+    back exactly; (2) |C_T/C_T* - 1| < tol_ct; (3) the full trim's controls solve the
+    collective-only problem too (its C_T equation is one of the three), so holding the full
+    trim's cyclic must give back its collective and zero flapping; (4) in hover with zero cyclic
+    the rotor is axisymmetric, so beta1c = beta1s = 0, and in forward flight the free rotor
+    flaps (the advancing blade's extra lift tilts the disc), |beta1c| well above the tolerance."""
+    cfg = dict(mu=mu, inflow_model="uniform", max_substep=0.2, n_blades=4, n_stations=10)
+    free = trim(RotorConfig(**cfg), CT_STAR, steps_per_rev=36, cyclic="fixed")
+    assert free.converged
+    assert free.controls[1:] == (0.0, 0.0)
+    assert abs(free.CT / CT_STAR - 1) < 0.001
+    if mu == 0.0:
+        assert abs(free.beta1c) < TOL_BETA and abs(free.beta1s) < TOL_BETA
+    else:
+        assert abs(free.beta1c) > 10 * TOL_BETA
+    full = trim(RotorConfig(**cfg), CT_STAR, steps_per_rev=36)
+    assert full.converged
+    held = trim(RotorConfig(**cfg), CT_STAR, steps_per_rev=36, cyclic="fixed",
+                initial=full.controls)
+    assert held.controls[1:] == full.controls[1:]
+    assert abs(held.CT / CT_STAR - 1) < 0.001
+    # the trims stop within tol_ct = 0.1 % of C_T*: d theta0 = 3 dC_T / (sigma a / 2) is the
+    # blade-element collective sensitivity (docs/rotor.md), 0.002 C_T* of it bounds the gap
+    sigma_a = full.component.config.solidity * full.component.config.lift_slope
+    assert abs(held.controls[0] - full.controls[0]) < 3 * 0.002 * CT_STAR / (0.5 * sigma_a)
+    assert abs(held.beta1c) < 2 * TOL_BETA and abs(held.beta1s) < 2 * TOL_BETA
+
+
+def test_trim_rejects_an_unknown_cyclic_mode():
+    with pytest.raises(ValueError, match="cyclic='free'"):
+        trim(RotorConfig(inflow_model="uniform"), CT_STAR, cyclic="free")
