@@ -32,3 +32,60 @@ def test_vortex_domain_study_cases_are_valid_run_files():
             assert (vortex["grid_x0"], vortex["grid_nx"]) == (x0, nx)
         if case != "frozen":
             assert cfg.tables["vortex"]["reference_motion"] == case.split("-")[1]
+
+
+def test_fig2_scenario_is_harris_rotor_with_the_cyclic_held():
+    from orchestrator.sweep import load_scenario
+
+    s = load_scenario(SCENARIOS / "fig2.toml")
+    assert {c.graph for c in s.cases} == {"isolated_rotor", "isolated_uniform",
+                                          "isolated_dynamic"}
+    assert min(c.mu for c in s.cases) == 0.0 and max(c.mu for c in s.cases) == 0.3
+    doc = tomllib.loads((SCENARIOS / "fig2.toml").read_text())
+    assert doc.pop("figures") == ["fig2"]
+    cfg = run_config_from_dict(doc, "fig2", SCENARIOS)
+    assert cfg.targets.cyclic == "fixed" and cfg.targets.held == (0.0, 0.0)
+    assert cfg.build["n_blades"] == 4
+    models = {g.name: g.node_parameters()["A"].get("inflow_model") for g in cfg.graphs}
+    assert models == {"isolated_rotor": None, "isolated_uniform": "uniform",
+                      "isolated_dynamic": "dynamic"}
+
+
+@pytest.mark.parametrize("trim, message", [
+    ({"cyclic": "free"}, "cyclic = 'free'"),
+    ({"theta1c_deg": 1.0}, "needs cyclic = \"fixed\""),
+    ({"cyclic": "fixed", "theta1s_deg": 45.0}, "theta1s_deg = 45.0"),
+])
+def test_bad_held_cyclic_is_named(trim, message):
+    from orchestrator.runfile import RunConfigError
+
+    doc = tomllib.loads((SCENARIOS / "fig2.toml").read_text())
+    doc.pop("figures")
+    doc["trim"] = trim
+    with pytest.raises(RunConfigError, match=message.replace("(", r"\(").replace(".", r"\.")):
+        run_config_from_dict(doc, "fig2", SCENARIOS)
+
+
+def test_collective_only_trim_through_the_protocol_holds_the_cyclic():
+    """The coupled trim with [trim] cyclic = "fixed" on the rotor alone (its own uniform
+    inflow): the controls keep the stated held cyclic exactly and the thrust meets its target
+    (the trim's acceptance, |C_T/C_T* - 1| < tol_CT)."""
+    import numpy as np
+
+    from orchestrator.protocol import run_case
+
+    doc = tomllib.loads((SCENARIOS / "fig2.toml").read_text())
+    doc.pop("figures")
+    doc.update(mode="inprocess")
+    doc["cases"] = {"graphs": ["graphs/isolated_uniform.toml"], "mu": [0.1]}
+    doc["time"] = {"steps_per_rev": 36, "spinup_revs": 2, "trim_revs": 3, "trim_max_iter": 4,
+                   "settle_revs": 1, "window_revs": 2}
+    doc["trim"] |= {"theta1c_deg": 0.5, "theta1s_deg": -1.0}
+    doc["build"] = {"n_blades": 4, "n_stations": 8}
+    doc["output"] = {"history": False, "plots": False, "progress": False}
+    cfg = run_config_from_dict(doc, "fig2", SCENARIOS)
+    res = run_case(cfg, cfg.graphs[0], 0.1, "positive")
+    assert res.trim.converged
+    assert np.degrees(res.trim.controls[1:]).tolist() == pytest.approx([0.5, -1.0], abs=1e-12)
+    assert abs(res.trim.CT / cfg.targets.CT - 1) < cfg.targets.tol_ct
+    assert res.summary["theta1c_deg"] == pytest.approx(0.5, abs=1e-12)
