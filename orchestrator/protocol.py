@@ -123,8 +123,13 @@ class Case:
     """Nodes, masters and records of one (graph, mu, sense) case."""
 
     def __init__(self, cfg: RunConfig, graph: Graph, mu: float, sense: str,
-                 log: FmiLog | None = None):
+                 log: FmiLog | None = None, progress=None):
+        """progress: called as ``progress(total_revs, desc, steps_per_rev)`` when the case
+        starts, it returns the object told of every macro step (``update(n)``, then
+        ``close()``); an exception from ``update`` stops the case there (the sweep's stop
+        request). Default: a tqdm bar over revolutions when [output] progress is on."""
         self.cfg, self.graph, self.mu, self.sense = cfg, graph, mu, sense
+        self.progress = progress
         self.classes = component_classes(cfg.components)
         self.params = {n: node_params(cfg, graph, n, mu, sense) for n in graph.nodes}
         self.spr = cfg.time.steps_per_rev
@@ -220,8 +225,12 @@ class Case:
         total_revs = tm.settle_revs + tm.window_revs
         if trimmed is None:
             total_revs += tm.spinup_revs + tm.trim_revs * tm.trim_max_iter
-        prog = _Progress(self.cfg.output.progress and verbosity() >= 1, total_revs,
-                         f"{self.graph.name} mu={self.mu:g} {self.sense}", self.spr)
+        desc = f"{self.graph.name} mu={self.mu:g} {self.sense}"
+        if self.progress is not None:
+            prog = self.progress(total_revs, desc, self.spr)
+        else:
+            prog = _Progress(self.cfg.output.progress and verbosity() >= 1, total_revs, desc,
+                             self.spr)
         m = Master(nodes, trim_conns, self.dt, self.spr, record_ports={self.rotor:
                    Recorder.rotor_ports()}, controls=ctrl, taps=taps)
         m.initialize(0.0)

@@ -319,6 +319,9 @@ class StepHook:
         if self.steps % self.spr == 0:
             self._write()
 
+    def close(self) -> None:
+        pass
+
     def _write(self) -> None:
         if self.progress_file is not None:
             atomic_write_json(self.progress_file, {"revs": self.steps / self.spr,
@@ -329,19 +332,13 @@ _STOP: dict = {"signal": None}
 
 
 def _hooked_progress(hook: StepHook):
-    """A stand-in for run._Progress that forwards every step to ``hook``."""
+    """The ``progress`` argument of ``protocol.Case`` that forwards every step to ``hook``."""
 
-    class _P:
-        def __init__(self, enabled, total_revs, desc, spr):
-            hook.begin(total_revs, desc)
+    def start(total_revs, desc, spr):
+        hook.begin(total_revs, desc)
+        return hook
 
-        def update(self, n=1):
-            hook.update(n)
-
-        def close(self):
-            pass
-
-    return _P
+    return start
 
 
 _FAIL_RE = re.compile(r"(?P<component>Rotor|Wake|Vortex|Toy\w+)[ .]")
@@ -391,8 +388,9 @@ def run_group(payload: dict) -> list[dict]:
         cfg = run_config_from_dict(copy.deepcopy(doc), payload["source"])
         cfg.output.progress = False
         g = cfg.graphs[spec["graph_index"]]
-        case = protocol.Case(cfg, g, spec["mu"], spec["sense"], log)
         hook = StepHook(store.progress_file(spec["key"]), stop_file, cfg.time.steps_per_rev)
+        case = protocol.Case(cfg, g, spec["mu"], spec["sense"], log,
+                             progress=_hooked_progress(hook))
         staging = store.staging(spec["key"])
         created = []
         make_node = case.make_node
@@ -405,8 +403,6 @@ def run_group(payload: dict) -> list[dict]:
         case.make_node = tracking_make_node
         if "axis_x" in payload["introduce"]:
             _place_vortex(case, payload["introduce"]["axis_x"])
-        saved_progress = protocol._Progress
-        protocol._Progress = _hooked_progress(hook)
         ident = {"key": spec["key"], "name": spec["name"], "graph": spec["graph"],
                  "level": spec["level"], "mu": spec["mu"], "sense": spec["sense"],
                  **{k: v for k, v in spec["axes"].items()}}
@@ -450,7 +446,6 @@ def run_group(payload: dict) -> list[dict]:
             status = {"status": "failed", **ident, **fail,
                       "summary": {**ident, "status": "failed", **fail}}
         finally:
-            protocol._Progress = saved_progress
             if trimmed is None:   # a case that failed after its trim still shares it
                 trimmed = getattr(case, "trimmed", None)
             for node in created:
