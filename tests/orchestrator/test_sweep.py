@@ -114,7 +114,7 @@ def test_case_keys_follow_the_resolved_configuration():
 
 
 def test_the_bundled_scenarios_load():
-    for name in ("quick", "fig2", "fig3", "fig4", "fig6", "transverse"):
+    for name in ("quick", "fig2", "fig2_quick", "fig3", "fig4", "fig6", "transverse"):
         s = load_scenario(ROOT / "scenarios" / f"{name}.toml")
         assert s.cases, name
     fig4 = load_scenario(ROOT / "scenarios" / "fig4.toml")
