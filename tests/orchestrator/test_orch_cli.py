@@ -27,7 +27,10 @@ def test_run_and_export_ssp(toy_run, tmp_path, monkeypatch, capsys):
     assert [r["sense"] for r in rows] == ["positive", "negative"]
     # a positive vortex raises the toy rotor's thrust, a negative one lowers it (Eq. 8 sign)
     assert float(rows[0]["dCT_over_CT"]) > 0 > float(rows[1]["dCT_over_CT"])
-    assert (out / "level2_mu0.100_positive" / "history.csv").is_file()
+    # the sweep engine's layout: <graph>_mu<mu>_<sense>-<key>/ (docs/sweep.md)
+    (case,) = out.glob("level2_mu0.100_positive-*")
+    assert (case / "history.csv").is_file()
+    assert (case / "status.json").is_file() and not list(out.glob(".tmp-*"))
 
     ssp_dir = tmp_path / "ssp"
     assert cli.main(["export-ssp", "level2", "--out", str(ssp_dir), "--config",

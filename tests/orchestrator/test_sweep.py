@@ -195,6 +195,82 @@ def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_p
     assert stopped is None and [r["status"] for r in rows] == ["done", "done"]
 
 
+def test_encounter_run_stops_on_sigterm_with_exit_143_and_resumes(tmp_path):
+    """`encounter run` runs its cases through the sweep engine (--workers 0): SIGTERM stops
+    after the current step, the case is stored incomplete, exit 143 (128 + 15); the same
+    command again completes it and skips what was done."""
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2, 3]
+    doc["cases"]["mu"] = [0.05]
+    doc["time"]["settle_revs"] = 40
+    run_file = _write(tmp_path, doc, "run.toml")
+    out = tmp_path / "out"
+    argv = ENCOUNTER + ["run", str(run_file), "--out", str(out)]
+    proc = subprocess.Popen(argv, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(out.glob(".progress/*.json")):
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "SIGTERM" in err and "Traceback" not in err
+    assert "incomplete" in _status(out)
+    rows = json.loads((out / "summary.json").read_text())
+    assert {r["status"] for r in rows} <= {"done", "incomplete", "missing"}
+    done_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/status.json")
+                   if json.loads(p.read_text())["status"] == "done"}
+    res = subprocess.run(argv, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert [r["status"] for r in json.loads((out / "summary.json").read_text())] == ["done",
+                                                                                    "done"]
+    for name, mtime in done_before.items():
+        assert (out / name / "status.json").stat().st_mtime_ns == mtime   # not recomputed
+    assert not list(out.glob(".tmp-*"))
+
+
+def test_encounter_run_makes_a_failing_case_a_failure_row(tmp_path, monkeypatch, capsys):
+    """A case whose rotor raises becomes a failure row of `encounter run`'s summary, with its
+    nodes terminated; the other case completes and the command exits 0."""
+    from support import toys
+
+    step = toys.ToyRotor.do_step
+
+    def broken(self, t, dt):
+        if self.config.mu == 0.05 and t > 3.0:
+            raise RuntimeError("injected fault")
+        return step(self, t, dt)
+
+    monkeypatch.setattr(toys.ToyRotor, "do_step", broken)
+    calls = _terminations(monkeypatch)
+    from orchestrator import master
+
+    created = []
+    init = master.InProcessNode.__init__
+
+    def counting_init(self, name, *a, **k):
+        created.append(name)
+        init(self, name, *a, **k)
+
+    monkeypatch.setattr(master.InProcessNode, "__init__", counting_init)
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [3]
+    run_file = _write(tmp_path, doc, "run.toml")
+    out = tmp_path / "out"
+    assert main(["run", str(run_file), "--out", str(out)]) == 0
+    err = capsys.readouterr().out
+    assert "FAILED level3_mu0.050_positive" in err and "injected fault" in err
+    rows = list(csv.DictReader(open(out / "summary.csv")))
+    assert [r["status"] for r in rows] == ["failed", "done"]
+    assert rows[0]["error"] == "RuntimeError: injected fault"
+    # the first step starting after t = 3 (dt = 2 pi / 24) is the one at t = 12 dt = pi
+    assert rows[0]["component"] == "Rotor A"
+    assert float(rows[0]["t_fail"]) == pytest.approx(3.141592653589793, abs=1e-6)
+    # every node the cases created (trim, rotor-alone trims, encounter) was freed exactly once
+    assert "A" in created and sorted(calls) == sorted(created)
+
+
 # -- faults survived ------------------------------------------------------------------------------
 
 REAL = {
