@@ -123,8 +123,13 @@ class Case:
     """Nodes, masters and records of one (graph, mu, sense) case."""
 
     def __init__(self, cfg: RunConfig, graph: Graph, mu: float, sense: str,
-                 log: FmiLog | None = None):
+                 log: FmiLog | None = None, progress=None):
+        """progress: called as ``progress(total_revs, desc, steps_per_rev)`` when the case
+        starts, it returns the object told of every macro step (``update(n)``, then
+        ``close()``); an exception from ``update`` stops the case there (the sweep's stop
+        request). Default: a tqdm bar over revolutions when [output] progress is on."""
         self.cfg, self.graph, self.mu, self.sense = cfg, graph, mu, sense
+        self.progress = progress
         self.classes = component_classes(cfg.components)
         self.params = {n: node_params(cfg, graph, n, mu, sense) for n in graph.nodes}
         self.spr = cfg.time.steps_per_rev
@@ -154,11 +159,13 @@ class Case:
 
     def initial_controls(self) -> tuple[float, float, float]:
         """The first guess of the trim: the classical collective for C_T*, zero cyclic
-        (components.rotor.trim.initial_controls)."""
+        (components.rotor.trim.initial_controls), or the held cyclic when the trim holds it."""
         from components.rotor.trim import initial_controls
 
-        return tuple(float(c) for c in initial_controls(self.rotor_config(), self.cfg.targets.CT,
-                                                        cyclic=False))
+        th0 = float(initial_controls(self.rotor_config(), self.cfg.targets.CT, cyclic=False)[0])
+        if self.cfg.targets.cyclic == "fixed":
+            return (th0, *(float(c) for c in self.cfg.targets.held))
+        return (th0, 0.0, 0.0)
 
     def make_rotor_inprocess(self):
         cls = self.classes["Rotor"]
@@ -218,8 +225,12 @@ class Case:
         total_revs = tm.settle_revs + tm.window_revs
         if trimmed is None:
             total_revs += tm.spinup_revs + tm.trim_revs * tm.trim_max_iter
-        prog = _Progress(self.cfg.output.progress and verbosity() >= 1, total_revs,
-                         f"{self.graph.name} mu={self.mu:g} {self.sense}", self.spr)
+        desc = f"{self.graph.name} mu={self.mu:g} {self.sense}"
+        if self.progress is not None:
+            prog = self.progress(total_revs, desc, self.spr)
+        else:
+            prog = _Progress(self.cfg.output.progress and verbosity() >= 1, total_revs, desc,
+                             self.spr)
         m = Master(nodes, trim_conns, self.dt, self.spr, record_ports={self.rotor:
                    Recorder.rotor_ports()}, controls=ctrl, taps=taps)
         m.initialize(0.0)
@@ -287,7 +298,8 @@ class Case:
                 ext = PeriodicInflow(np.arange(spr) * self.dt, inflow)
             res = trim(self.make_rotor_inprocess().config, cfg.targets.CT, external_inflow=ext,
                        steps_per_rev=spr, tol_ct=0.5 * cfg.targets.tol_ct,
-                       tol_beta=0.5 * cfg.targets.tol_beta, initial=controls)
+                       tol_beta=0.5 * cfg.targets.tol_beta, initial=controls,
+                       cyclic=cfg.targets.cyclic)
             return (res.theta0, res.theta1c, res.theta1s)
         return trim_rotor_node(self.make_node(self.rotor), cfg.targets, spr, inflow, controls)
 
