@@ -32,6 +32,10 @@ ENCOUNTER = [sys.executable, "-m", "orchestrator.cli"]
 ENV = os.environ | {"PYTHONPATH": os.pathsep.join(
     [str(ROOT / "tests")] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
 
+#: the toy rotor sleeps 5 ms a step (tests/support/toys.py): the cases a signal test interrupts
+#: last several seconds on any machine, so the signal sent a second in lands mid-case
+SLOW_ENV = ENV | {"TOY_STEP_DELAY_S": "0.005"}
+
 TOY = {
     "description": "toy sweep",
     "components": "support.toys",
@@ -141,7 +145,7 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     out = tmp_path / "out"
     cmd = ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers", "1",
                        "--no-progress", "--no-report"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=SLOW_ENV, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 240
@@ -176,7 +180,7 @@ def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_p
     scen = _write(tmp_path, doc)
     out = tmp_path / "out"
     proc = subprocess.Popen(ENCOUNTER + ["sweep", str(scen), "--out", str(out), "--workers",
-                                         "0", "--no-progress"], cwd=ROOT, env=ENV,
+                                         "0", "--no-progress"], cwd=ROOT, env=SLOW_ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(out.glob(".progress/*.json")):
@@ -206,7 +210,7 @@ def test_encounter_run_stops_on_sigterm_with_exit_143_and_resumes(tmp_path):
     run_file = _write(tmp_path, doc, "run.toml")
     out = tmp_path / "out"
     argv = ENCOUNTER + ["run", str(run_file), "--out", str(out)]
-    proc = subprocess.Popen(argv, cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
+    proc = subprocess.Popen(argv, cwd=ROOT, env=SLOW_ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(out.glob(".progress/*.json")):

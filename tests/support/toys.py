@@ -20,6 +20,8 @@ and FMI masters must agree to round-off.
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +29,12 @@ import numpy as np
 from components.common import Component, Port, param
 
 TWO_PI = 2.0 * np.pi
+
+
+#: seconds the toy rotor sleeps a step (env TOY_STEP_DELAY_S): gives the signal tests of the
+#: command line a floor on a case's duration, so that a signal sent a second after the case
+#: started lands in its middle however fast the machine is
+STEP_DELAY = float(os.environ.get("TOY_STEP_DELAY_S", "0"))
 
 
 @dataclass(frozen=True)
@@ -136,6 +144,8 @@ class ToyRotor(Component):
         self._publish(t0, self._dt_guess)
 
     def do_step(self, t, dt):
+        if STEP_DELAY:
+            time.sleep(STEP_DELAY)
         self.check_inputs_finite(t)
         c = self.config
         nsub = 4
