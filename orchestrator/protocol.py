@@ -392,7 +392,11 @@ class Case:
                "theta0_deg": float(np.degrees(controls[0])),
                "theta1c_deg": float(np.degrees(controls[1])),
                "theta1s_deg": float(np.degrees(controls[2])),
-               "trim_converged": trim.converged, "trim_iterations": trim.iterations,
+               "trimmed": bool(trim.converged),
+               "trim_dCT": float(trim.CT / cfg.targets.CT - 1.0),
+               "trim_beta1c_deg": float(np.degrees(trim.beta1c)),
+               "trim_beta1s_deg": float(np.degrees(trim.beta1s)),
+               "trim_iterations": trim.iterations,
                "wall_s": wall, **summary}
         meta = {"graph": self.graph.summary_lines(), "params": self.params,
                 "pruned_after_trim": sorted(set(self.graph.nodes) - enc.needed),
@@ -464,6 +468,7 @@ def run_all(cfg: RunConfig, out: Path | None, echo=print) -> list[dict]:
                     write_run_summary(out, rows, plots=False)
                 r = res.summary
                 echo(f"  {g.name:<16} mu={mu:<6g} {sense:<9} dCT/CT*={r['dCT_over_CT']:+.4f}"
+                     f" trimmed={'yes' if r['trimmed'] else 'NO'}"
                      f" settled={'yes' if r['settled'] else 'no'} ({r['wall_s']:.1f} s)")
     if out is not None:
         write_run_summary(out, rows, plots=cfg.output.plots, final=True)

@@ -7,13 +7,21 @@ Summary of a case, all relative to the trimmed state (means over the last trim r
 
 - mean response: dCT/CT*, dbeta0, dbeta1c, dbeta1s, each the mean over the whole revolutions of
   the measurement window minus the trimmed value (CT relative to the trimmed CT);
-- long-period variability: the signal is first filtered by a trailing moving average over one
-  blade passage (2 pi / N, i.e. steps_per_rev / N samples), which removes content at and above
-  N per revolution; the variability is the standard deviation of the filtered signal over the
-  window (CT relative to the trimmed CT);
-- settled: True when the per-revolution means over the window stay within the trim tolerances
-  (std of per-revolution means of CT/CT_trim below ``settle_tol_ct`` and of each flap
-  coefficient below ``settle_tol_beta_deg``);
+- long-period variability (the paper's "frequencies lower than N per revolution"): the square
+  root of the periodogram of the window (mean removed, rectangular window of R whole
+  revolutions, frequency bins k / R per revolution) summed over the bins below N per revolution
+  (``lowpass_std``). By Parseval this is the standard deviation of the window's content below
+  N/rev: gain 1 for 1/R <= f < N/rev and 0 for f >= N/rev at the window's bins (every
+  harmonic of 1/rev, every oscillation with a whole number of periods in the window); content
+  between bins leaks into its neighbours by the Dirichlet kernel of the rectangular window
+  (stated in ``variability_response``). CT relative to the trimmed CT;
+- stationary and settled, from the means over the first and the last floor(R/2) whole
+  revolutions of the window (whole revolutions: every harmonic of 1/rev averages out), their
+  difference ``drift`` for CT/CT_trim, beta0, beta1c, beta1s: ``stationary`` when every
+  |drift| <= max(variability, tolerance) (a linear ramp gives |drift| = sqrt(3) x its std, so a
+  window that is mostly drift fails), ``settled`` when stationary and every |drift| <= 2 x
+  tolerance (the window mean, which the half means straddle by |drift|/2, is known to the trim
+  tolerance: ``settle_tol_ct`` relative, ``settle_tol_beta_deg``);
 - vortex core (when V reports it): the displacement of the core centre at V's middle station
   from where it was when the vortex was introduced, mean over the window (core_dx_R, core_dy_R,
   core_dz_R, in R) and standard deviation of its vertical part (var_core_dz_R). Zero for a
@@ -35,17 +43,42 @@ SUMMARY_COLUMNS = [
     "graph", "level", "sense", "mu", "CT_trim", "theta0_deg", "theta1c_deg", "theta1s_deg",
     "dCT_over_CT", "dbeta0_deg", "dbeta1c_deg", "dbeta1s_deg",
     "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg", "var_beta1s_deg",
-    "core_dx_R", "core_dy_R", "core_dz_R", "var_core_dz_R", "settled",
-    "trim_converged", "trim_iterations", "window_revs", "filter_steps", "wall_s",
+    "core_dx_R", "core_dy_R", "core_dz_R", "var_core_dz_R", "stationary", "settled",
+    "drift_CT_over_CT", "drift_beta0_deg", "drift_beta1c_deg", "drift_beta1s_deg",
+    "trimmed", "trim_dCT", "trim_beta1c_deg", "trim_beta1s_deg", "trim_iterations",
+    "window_revs", "wall_s",
 ]
 
 
-def trailing_moving_average(x: np.ndarray, width: int) -> np.ndarray:
-    """Mean of the last ``width`` samples ending at each index (NaN before there are enough)."""
-    c = np.concatenate([[0.0], np.cumsum(x)])
-    out = np.full(x.shape, np.nan)
-    out[width - 1:] = (c[width:] - c[:-width]) / width
-    return out
+def lowpass_std(x: np.ndarray, steps_per_rev: int, n_blades: int) -> float:
+    """Standard deviation of the content of ``x`` (a window of whole revolutions, evenly
+    sampled) below N per revolution: sqrt(sum over the periodogram bins 0 < k < N R of
+    2 |X_k|^2 / n^2), X = rfft(x - mean(x)), n samples, R = n / steps_per_rev revolutions
+    (bin k is k / R per revolution). A sinusoid of amplitude A at a bin below N/rev gives
+    A / sqrt(2); one at N/rev or above at a bin, and a constant, give 0."""
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if n % steps_per_rev or n == 0:
+        raise ValueError(f"lowpass_std: {n} samples are not whole revolutions of "
+                         f"{steps_per_rev}")
+    k_n = n_blades * (n // steps_per_rev)
+    if 2 * k_n >= n:
+        raise ValueError(f"lowpass_std: N/rev = {n_blades}/rev is not below the Nyquist "
+                         f"frequency of {steps_per_rev} steps per revolution")
+    spec = np.fft.rfft(x - x.mean())
+    return float(np.sqrt(2.0 * np.sum(np.abs(spec[1:k_n]) ** 2)) / n)
+
+
+def variability_response(window_revs: int, n_blades: int) -> str:
+    """The response of ``lowpass_std`` in words, for the summary JSON and the docs."""
+    k_n = n_blades * window_revs
+    return (f"periodogram of the {window_revs}-revolution window (mean removed, rectangular "
+            f"window), summed over bins k/{window_revs} per rev for 0 < k < {k_n}: gain 1 "
+            f"from 1/{window_revs} per rev up to below {n_blades}/rev (N/rev), 0 at "
+            f"and above {n_blades}/rev, exactly at the bins (every harmonic of 1/rev); a "
+            f"sinusoid between bins leaks into its neighbours (Dirichlet kernel), and content "
+            f"slower than the window appears as part of its trend (counted)")
+
 
 def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps: int,
               window_revs: int, settle_tol_ct: float = 0.002,
@@ -56,34 +89,36 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
     w1 = w0 + window_revs * spr
     if rec.n < w1:
         raise ValueError(f"summarize: record has {rec.n} samples, window needs {w1}")
-    width = max(1, int(round(spr / rec.n_blades)))
-    out: dict = {"window_revs": window_revs, "filter_steps": width,
+    half = window_revs // 2
+    out: dict = {"window_revs": window_revs,
                  "window": f"revolutions {w0 // spr + 1}..{w1 // spr} after the vortex is "
                            f"introduced ({window_revs} whole revolutions)",
-                 "filter": f"trailing moving average over one blade passage 2*pi/N "
-                           f"({width} steps of {spr} per revolution)"}
-    ct = rec.channel("CT")
+                 "variability_response": variability_response(window_revs, rec.n_blades),
+                 "stationarity_test": (
+                     f"drift = mean over the last {half} minus mean over the first {half} "
+                     f"whole revolutions of the window; stationary: |drift| <= max("
+                     f"variability, tolerance); settled: stationary and |drift| <= 2 x "
+                     f"tolerance (CT/CT_trim {settle_tol_ct}, beta0/1c/1s "
+                     f"{settle_tol_beta_deg} deg)")}
     ref = {"CT": trim.CT, "beta0": trim.beta0, "beta1c": trim.beta1c, "beta1s": trim.beta1s}
-    rev_std = {}
+    stationary = settled = True
     for name in ("CT", "beta0", "beta1c", "beta1s"):
-        x = ct if name == "CT" else rec.channel(name)
-        seg = x[w0:w1]
-        filt = trailing_moving_average(x[:w1], width)[w0:w1]
+        seg = rec.channel(name)[w0:w1]
         per_rev = seg.reshape(window_revs, spr).mean(axis=1)
+        drift = per_rev[-half:].mean() - per_rev[:half].mean()
+        var = lowpass_std(seg, spr, rec.n_blades)
         if name == "CT":
-            out["dCT_over_CT"] = (seg.mean() - ref["CT"]) / ref["CT"]
-            out["var_CT_over_CT"] = float(np.nanstd(filt) / ref["CT"])
-            rev_std[name] = float(np.std(per_rev) / ref["CT"])
+            key, scale, tol = "CT_over_CT", 1.0 / ref["CT"], settle_tol_ct
+            out["dCT_over_CT"] = float((seg.mean() - ref["CT"]) / ref["CT"])
         else:
+            key, scale, tol = f"{name}_deg", float(np.degrees(1.0)), settle_tol_beta_deg
             out[f"d{name}_deg"] = float(np.degrees(seg.mean() - ref[name]))
-            out[f"var_{name}_deg"] = float(np.degrees(np.nanstd(filt)))
-            rev_std[name] = float(np.degrees(np.std(per_rev)))
-    out["dCT_over_CT"] = float(out["dCT_over_CT"])
-    out["settled"] = bool(rev_std["CT"] < settle_tol_ct and all(
-        rev_std[b] < settle_tol_beta_deg for b in ("beta0", "beta1c", "beta1s")))
-    out["settle_criterion"] = (f"std over the window of per-revolution means: CT/CT_trim < "
-                               f"{settle_tol_ct}, beta0/1c/1s < {settle_tol_beta_deg} deg")
-    out["per_rev_std"] = rev_std
+        out[f"var_{key}"] = var * scale
+        out[f"drift_{key}"] = float(drift * scale)
+        stationary &= bool(abs(drift * scale) <= max(var * scale, tol))
+        settled &= bool(abs(drift * scale) <= 2.0 * tol)
+    out["stationary"] = bool(stationary)
+    out["settled"] = bool(stationary and settled)
     if rec.n_core:
         mid = rec.n_core // 2
         d = rec.core_displacement()[w0:w1, :, mid]
@@ -116,18 +151,33 @@ def write_json(path: Path, data) -> None:
 
 
 def format_summary_table(rows: list[dict]) -> str:
+    """The summary as a text table; a case whose trim missed its tolerances says NOT trimmed
+    with the achieved residuals, so its numbers are not read as results."""
     head = (f"{'graph':<16}{'sense':<9}{'mu':>6}{'dCT/CT*':>10}{'db0':>8}{'db1c':>8}"
-            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8}{'core_dz':>9} settled")
+            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8}{'core_dz':>9} {'trimmed':<8}{'stat.':<6}"
+            f"settled")
     lines = [head, "-" * len(head)]
+    untrimmed = []
     for r in rows:
         lines.append(f"{r['graph']:<16}{r['sense']:<9}{r['mu']:>6.3f}{r['dCT_over_CT']:>10.4f}"
                      f"{r['dbeta0_deg']:>8.3f}{r['dbeta1c_deg']:>8.3f}{r['dbeta1s_deg']:>8.3f}"
                      f"{r['var_CT_over_CT']:>8.4f}{r['var_beta1c_deg']:>8.3f}"
                      f"{r.get('core_dz_R', float('nan')):>9.3f} "
+                     f"{'yes' if r.get('trimmed', True) else 'NOT':<8}"
+                     f"{'yes' if r.get('stationary', True) else 'no':<6}"
                      f"{'yes' if r['settled'] else 'no'}")
-    lines.append("angles in degrees; d* = mean over the window minus trim; var* = std over the "
-                 "window after a moving average over one blade passage; core_dz = mean "
-                 "vertical displacement of the vortex core at V's middle station (R)")
+        if not r.get("trimmed", True):
+            untrimmed.append(f"  NOT trimmed: {r['graph']} mu={r['mu']:g} {r['sense']}: "
+                             f"CT/CT*-1 = {r['trim_dCT']:+.4f}, beta1c = "
+                             f"{r['trim_beta1c_deg']:+.3f} deg, beta1s = "
+                             f"{r['trim_beta1s_deg']:+.3f} deg after {r['trim_iterations']} "
+                             f"iterations (not a result)")
+    lines.extend(untrimmed)
+    lines.append("angles in degrees; d* = mean over the window minus trim; var* = std of the "
+                 "window's content below N/rev (periodogram); stat. = the two halves of the "
+                 "window agree within the variability; settled = stationary and the window "
+                 "mean known to the trim tolerance; core_dz = mean vertical displacement of "
+                 "the vortex core at V's middle station (R)")
     return "\n".join(lines)
 
 

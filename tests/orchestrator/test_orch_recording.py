@@ -7,7 +7,7 @@ import pytest
 
 from components.common.trim import TrimResult
 from orchestrator.recording import Recorder
-from orchestrator.results import summarize, trailing_moving_average
+from orchestrator.results import lowpass_std, summarize
 
 
 class FakeMaster:
@@ -33,12 +33,29 @@ def synthetic(spr=36, revs=8, nb=3, mean_shift=0.05, nrev=0.3, slow=0.02):
     return rec, trim, t
 
 
-def test_moving_average_removes_blade_passage_harmonics():
-    spr, nb = 36, 3
-    t = np.arange(400) * 2 * np.pi / spr
-    for h in (1, 2, 3):   # N, 2N, 3N per revolution vanish exactly over one passage
-        f = trailing_moving_average(np.sin(h * nb * t + 0.3), spr // nb)
-        assert np.nanmax(np.abs(f)) < 1e-12
+def test_lowpass_std_known_answers():
+    # Parseval: a sinusoid of amplitude A at a bin of the window (k / R per revolution) below
+    # N/rev has std A / sqrt(2), all of it counted; at N/rev and above (bins >= N R) nothing is
+    # counted; a constant has no variability.
+    spr, nb, revs = 36, 3, 8
+    t = np.arange(spr * revs) * 2 * np.pi / spr
+    for f in (1 / 8, 0.5, 1.0, 2.0, 2.875):      # per revolution: bins 1, 4, 8, 16, 23 < 24
+        for a in (1.0, 0.3):
+            x = 5.0 + a * np.sin(f * t + 0.7)
+            assert lowpass_std(x, spr, nb) == pytest.approx(a / np.sqrt(2), rel=1e-12), f
+    for f in (3.0, 3.125, 6.0, 9.0, 17.0):       # N/rev, above, its harmonics
+        assert lowpass_std(np.sin(f * t + 0.2), spr, nb) < 1e-13, f
+    assert lowpass_std(np.full(t.size, 4.2), spr, nb) == 0.0
+    # content above N/rev on top of a slow sinusoid does not change it
+    x = 0.1 * np.sin(t / 4) + 0.5 * np.sin(3 * t) + 0.2 * np.cos(7 * t)
+    assert lowpass_std(x, spr, nb) == pytest.approx(0.1 / np.sqrt(2), rel=1e-12)
+
+
+def test_lowpass_std_refuses_partial_revolutions():
+    with pytest.raises(ValueError, match="whole revolutions"):
+        lowpass_std(np.zeros(50), 36, 3)
+    with pytest.raises(ValueError, match="Nyquist"):
+        lowpass_std(np.zeros(48), 8, 4)
 
 
 def test_summary_means_and_variability():
@@ -51,21 +68,58 @@ def test_summary_means_and_variability():
     slow_mean = 0.02 * np.mean(np.sin(t / 8))
     assert s["dCT_over_CT"] == pytest.approx(0.05 + slow_mean, rel=1e-9)
     assert s["dbeta1c_deg"] == pytest.approx(1.0, abs=1e-9)
-    # variability: only the slow term survives the blade-passage filter. The window is one
-    # full period of sin(t/8), so its std is 0.02/sqrt(2) times the gain of a boxcar of width
-    # T = 2 pi/N at frequency 1/8: sin(x)/x with x = T/16 (= 0.99715)
-    x = (2 * np.pi / nb) / 16
-    ref = 0.02 / np.sqrt(2) * np.sin(x) / x
-    assert s["var_CT_over_CT"] == pytest.approx(ref, rel=1e-3)
-    assert s["var_beta1c_deg"] < 1e-9   # 2N/rev content removed entirely
-    assert s["settled"] is False         # per-rev means of CT wander by ~1 %
-    assert s["filter_steps"] == 12
+    # variability: the window is one full period of sin(t/8) (bin 1), counted whole: its std
+    # 0.02 / sqrt(2); the N/rev ripple and the 2N/rev flap content are removed entirely
+    assert s["var_CT_over_CT"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-9)
+    assert s["var_beta1c_deg"] < 1e-12
+    # halves: the window is t in (2 pi, 18 pi], the phase of sin(t/8) from pi/4 to 9 pi/4; the
+    # samples sit at the ends of the steps, so the half means are those of the phase shifted by
+    # half a step, d = (2 pi / 36) / 16: 2 cos(pi/4 + d) / pi and its negative, drift
+    # -0.02 x 4 cos(pi/4 + d) / pi = -0.0178, beyond the variability 0.0141: neither
+    # stationary nor settled
+    d = 2 * np.pi / spr / 16
+    assert s["drift_CT_over_CT"] == pytest.approx(-0.08 * np.cos(np.pi / 4 + d) / np.pi,
+                                                  rel=1e-4)
+    assert s["stationary"] is False and s["settled"] is False
+    assert "filter_steps" not in s and "0 < k < 24" in s["variability_response"]
 
 
 def test_settled_when_steady():
     rec, trim, _ = synthetic(slow=0.0)
     s = summarize(rec, trim, 36, 36, 7)
-    assert s["settled"] is True
+    assert s["stationary"] is True and s["settled"] is True
+    assert s["drift_CT_over_CT"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_large_fluctuation_with_whole_periods_in_each_half_is_settled():
+    # 1.5 % of CT at 1/2 per revolution: each 4-revolution half holds two whole periods, so the
+    # half means agree exactly: stationary and settled although the variability (A / sqrt 2 =
+    # 0.0106) is five times the CT tolerance
+    spr, revs = 36, 9
+    rec, trim, t = synthetic(spr, revs, slow=0.0)
+    ct = trim.CT * (1 + 0.015 * np.sin(t / 2))
+    rec.scalars[:, Recorder.SCALARS.index("CT")] = ct
+    s = summarize(rec, trim, spr, spr, revs - 1)
+    assert s["var_CT_over_CT"] == pytest.approx(0.015 / np.sqrt(2), rel=1e-9)
+    assert abs(s["drift_CT_over_CT"]) < 1e-12
+    assert s["stationary"] is True and s["settled"] is True
+
+
+def test_a_drifting_window_is_not_stationary():
+    # a linear ramp of beta1s, 0.01 deg per revolution: the halves of an 8-revolution window
+    # differ by 4 x 0.01 = 0.04 deg, sqrt(3) x the ramp's std, beyond the variability (the ramp
+    # has no bins above 2/rev worth counting) and twice the 0.02 deg tolerance
+    spr, revs = 36, 9
+    rec, trim, t = synthetic(spr, revs, slow=0.0)
+    rec.scalars[:, Recorder.SCALARS.index("beta1s")] = np.radians(0.01) * t / (2 * np.pi)
+    s = summarize(rec, trim, spr, spr, revs - 1)
+    assert s["drift_beta1s_deg"] == pytest.approx(0.04, rel=1e-9)
+    assert s["var_beta1s_deg"] < s["drift_beta1s_deg"]
+    assert s["stationary"] is False and s["settled"] is False
+    # a ramp small enough to stay inside the tolerance is stationary and settled
+    rec.scalars[:, Recorder.SCALARS.index("beta1s")] *= 0.1
+    s = summarize(rec, trim, spr, spr, revs - 1)
+    assert s["stationary"] is True and s["settled"] is True
 
 
 def test_core_displacement_summary_and_plots(tmp_path):
