@@ -243,6 +243,13 @@ def plot_summary(path: Path, rows: list[dict]) -> None:
             rs = sorted(rs, key=lambda r: r["mu"])
             ax.plot([r["mu"] for r in rs], [r.get(key, np.nan) for r in rs],
                     "o-" if s == "positive" else "s--", ms=4, label=f"{g} {s}")
+        # cases that are not results: trim missed (red x), window not settled (open ring)
+        for flag, style in (("trimmed", dict(marker="x", color="red", ms=9, mew=1.5)),
+                            ("settled", dict(marker="o", mfc="none", color="0.4", ms=10))):
+            bad = [r for r in rows if not r.get(flag, True)]
+            if bad:
+                ax.plot([r["mu"] for r in bad], [r.get(key, np.nan) for r in bad], ls="none",
+                        label=f"not {flag}", **style)
         ax.set_xlabel("mu")
         ax.set_ylabel(label)
     axes[0, 0].legend(fontsize=7)

@@ -92,6 +92,7 @@ class TimeSpec:
     steps_per_rev: int = 48
     spinup_revs: int = 3
     trim_revs: int = 2
+    trim_max_revs: int = 8
     trim_max_iter: int = 6
     settle_revs: int = 4
     window_revs: int = 4
@@ -214,6 +215,9 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     for k, v in tdata.items():
         lo = {"steps_per_rev": 8, "spinup_revs": 0, "window_revs": 2}.get(k, 1)
         setattr(ts, k, _int_in(f"{where} [time] {k}", v, lo))
+    if ts.trim_max_revs < ts.trim_revs:
+        raise RunConfigError(f"{where} [time] trim_max_revs = {ts.trim_max_revs}: must be at "
+                             f"least trim_revs = {ts.trim_revs}")
 
     trim = data.get("trim", {})
     _check_keys(f"{where} [trim]", trim, _TRIM_KEYS)

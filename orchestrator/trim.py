@@ -3,8 +3,9 @@
 The coupled trim (``Case.trim`` in orchestrator/protocol.py) alternates two steps until the
 coupled rotor and wake meet the targets:
 
-1. run the rotor and its wake (no vortex) coupled with the current controls for some
-   revolutions and record the wake velocity at the blades over the last revolution;
+1. run the rotor and its wake (no vortex) coupled with the current controls until the
+   revolution means settle (``Case.run_settled``) and record the wake velocity at the blades
+   over the last revolution;
 2. trim the rotor alone in that frozen, azimuth-periodic inflow (this module): Newton's method
    on (theta0, theta1c, theta1s) -> (C_T, beta1c, beta1s), the Jacobian by forward differences
    from the settled state (restored after each), each evaluation run until the revolution

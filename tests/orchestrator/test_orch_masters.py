@@ -158,10 +158,13 @@ def test_case_writes_results(toy_run, tmp_path):
     header = (tmp_path / "o" / "summary.csv").read_text().splitlines()[0].split(",")
     for col in ("level", "sense", "mu", "dCT_over_CT", "dbeta0_deg", "dbeta1c_deg",
                 "dbeta1s_deg", "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg",
-                "var_beta1s_deg", "settled"):
+                "var_beta1s_deg", "stationary", "settled", "trimmed", "trim_dCT",
+                "trim_beta1c_deg", "trim_beta1s_deg"):
         assert col in header
     assert rows[0]["level"] == 2
-    assert "moving average over one blade passage" in rows[0]["filter"]
+    assert rows[0]["trimmed"] is True
+    assert rows[0]["trim_dCT"] == pytest.approx(res.trim.CT / 0.00449 - 1, rel=1e-12)
+    assert "below 3/rev (N/rev)" in rows[0]["variability_response"]
 
 
 @pytest.mark.parametrize("mode", ["inprocess", "fmi"])

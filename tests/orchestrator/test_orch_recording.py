@@ -144,7 +144,14 @@ def test_core_displacement_summary_and_plots(tmp_path):
     assert s["var_core_dz_R"] == pytest.approx(0.01 * tw.std(), rel=1e-12)
     row = {"graph": "level0", "sense": "positive", "mu": 0.05, **s}
     assert f"{s['core_dz_R']:.3f}" in format_summary_table([row])
+    # a case whose trim missed its tolerances is marked in the table with its residuals
+    bad = dict(row, trimmed=False, trim_dCT=0.0031, trim_beta1c_deg=0.09,
+               trim_beta1s_deg=-0.01, trim_iterations=4)
+    table = format_summary_table([row, bad])
+    assert "NOT trimmed: level0 mu=0.05 positive: CT/CT*-1 = +0.0031, beta1c = +0.090 deg" \
+        in table
+    assert table.count("NOT") == 2    # its row and its line
     plot_history(tmp_path / "h.png", rec2, "test", t_intro=0.0)
-    plot_summary(tmp_path / "s.png", [row, dict(row, mu=0.1)])
+    plot_summary(tmp_path / "s.png", [row, dict(bad, mu=0.1, settled=False)])
     assert (tmp_path / "h.png").stat().st_size > 10_000
     assert (tmp_path / "s.png").stat().st_size > 10_000
