@@ -8,8 +8,9 @@
    the wake velocity at the blades over the last revolution recorded, the rotor alone re-trimmed
    in that frozen periodic inflow (components.rotor.trim), until the coupled means over the last
    revolution meet |dCT/CT*| < tol_CT, |beta1c|, |beta1s| < tol_beta_deg (or ``trim_max_iter``,
-   with a warning and ``trimmed = False`` in the summary). It returns a ``Trimmed`` (trim result, time, saved node states) that later
-   cases with the same trim system and mu accept instead of trimming again (``trim_key``);
+   with a warning and ``trimmed = False`` in the summary). It returns a ``Trimmed`` (trim
+   result, time, saved node states) that later cases with the same trim system and mu accept
+   instead of trimming again (``trim_key``);
 2. ``Case.introduce``: the vortex node is initialised at the current time with the rotor's probe
    positions, the controls stay locked, replay links replay the last trim revolution; nodes that
    no longer influence the rotor or the vortex (W at level 3) stop;
@@ -424,7 +425,7 @@ class Case:
                "theta0_deg": float(np.degrees(controls[0])),
                "theta1c_deg": float(np.degrees(controls[1])),
                "theta1s_deg": float(np.degrees(controls[2])),
-               "trimmed": bool(trim.converged),
+               "trimmed": bool(trim.converged), "trim_converged": bool(trim.converged),
                "trim_dCT": float(trim.CT / cfg.targets.CT - 1.0),
                "trim_beta1c_deg": float(np.degrees(trim.beta1c)),
                "trim_beta1s_deg": float(np.degrees(trim.beta1s)),

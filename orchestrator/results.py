@@ -45,7 +45,8 @@ SUMMARY_COLUMNS = [
     "var_CT_over_CT", "var_beta0_deg", "var_beta1c_deg", "var_beta1s_deg",
     "core_dx_R", "core_dy_R", "core_dz_R", "var_core_dz_R", "stationary", "settled",
     "drift_CT_over_CT", "drift_beta0_deg", "drift_beta1c_deg", "drift_beta1s_deg",
-    "trimmed", "trim_dCT", "trim_beta1c_deg", "trim_beta1s_deg", "trim_iterations",
+    "trimmed", "trim_converged", "trim_dCT", "trim_beta1c_deg", "trim_beta1s_deg",
+    "trim_iterations",
     "window_revs", "wall_s",
 ]
 
