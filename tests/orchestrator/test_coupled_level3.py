@@ -141,8 +141,10 @@ def test_level3_trim_and_settling(level3):
         # second-order ones (~5 %, module docstring) scale with the coning, i.e. with C_T:
         # 2 % off C_T* moves them by 0.1 %, so the operating point is checked to 2 %
         assert abs(row["CT_trim"] / CT_STAR - 1) < 0.02, (mu, row["CT_trim"])
-        # the measurement window is steady: per-revolution means within the trim tolerances
+        # the measurement window is steady: its two halves agree within the trim tolerances
+        # (settled, orchestrator/results.py), and the trim met its targets
         assert row["settled"], (mu, row)
+        assert row["trimmed"], (mu, row)
 
 
 def test_level3_without_vortex_reproduces_trim(level3):
