@@ -20,6 +20,7 @@ SUBCOMMAND_MODULES = [
     "fmus.build",
     "orchestrator.run",
     "orchestrator.ssp",
+    "orchestrator.sweep",
     "orchestrator.demo",
 ]
 

@@ -27,10 +27,8 @@ import math
 import numpy as np
 import pytest
 
-from components.wake.grid import Grid
-from components.wake.transport import VorticityTransport
-
-velocity = pytest.importorskip("components.wake.velocity")
+from components.vtm.grid import Grid
+from components.vtm.solver import SolverOptions, VorticitySolver
 
 R = 1.0
 SIGMA = 0.25           # R / sigma = 4 (the task asks for >= 3; see docs/wake_transport.md)
@@ -42,7 +40,8 @@ def saffman_speed(gamma, radius, sigma):
     return gamma / (4.0 * math.pi * radius) * (math.log(8.0 * radius / sigma) - 0.558)
 
 
-def test_ring_travels_at_saffman_speed():
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_ring_travels_at_saffman_speed(precision):
     """Mean speed over one core turnover within 5 % of Saffman's formula (the task's
     tolerance; at R/sigma = 4 the O(sigma^2/R^2) correction is -2 %, numerical diffusion at
     6 cells per sigma another ~1 %). The ring is held in the box by a uniform counter-flow
@@ -59,8 +58,9 @@ def test_ring_travels_at_saffman_speed():
     omega[0] = -w * x[1] / rs
     omega[1] = w * x[0] / rs
     u_s = saffman_speed(GAMMA, R, SIGMA)
-    solver = velocity.FreeSpaceVelocity(grid)
-    tr = VorticityTransport(grid, "superbee", cfl=0.5)
+    # W's and V's solver (components/vtm/solver.py), their default coupling and stretching
+    solver = VorticitySolver(grid, SolverOptions(cfl=0.5, max_substeps=1000,
+                                                 precision=precision))
 
     def centroid(om):
         wt = (-om[0] * x[1] + om[1] * x[0]) / rs
@@ -70,12 +70,8 @@ def test_ring_travels_at_saffman_speed():
     v_m = GAMMA / (2.0 * math.pi * r_m) * (1.0 - math.exp(-(r_m / SIGMA) ** 2))
     t_end = 2.0 * math.pi * r_m / v_m
     z0 = centroid(omega)
-    t = 0.0
-    while t < t_end - 1e-12:
-        vel = solver.velocity(omega)
-        vel[2] -= u_s
-        dt = min(tr.max_stable_dt(vel), t_end - t)
-        tr.step(omega, vel, dt)
-        t += dt
+    solver.advance(omega, 0.0, t_end, uniform=(0.0, 0.0, -u_s))
     speed = (centroid(omega) - z0) / t_end + u_s
+    # measured 0.9961 of Saffman (gradient stretching, extrapolated coupling; 0.9963 with the
+    # conservative form, 0.9956 with the old loop that lagged v(omega) by a step)
     assert speed == pytest.approx(u_s, rel=0.05)
