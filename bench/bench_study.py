@@ -47,7 +47,7 @@ def _master(case, graph_conns, nodes):
 def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
     """s/rev and CPU/wall of one configuration: 'trim' (A + W) or 'level0' .. 'level3'."""
     from orchestrator.graph import load_graph
-    from orchestrator.run import Case
+    from orchestrator.protocol import Case
 
     g = load_graph("level2" if which == "trim" else which)
     case = Case(cfg, g, MU, "positive")
@@ -71,9 +71,9 @@ def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
 
 def study_estimate(cfg, s_rev: dict, speedup: float | None) -> dict:
     """Wall time of the run file's study from the measured per-revolution costs: each case
-    trims (spin-up + trim_revs x iterations, the worst case) then settles and measures."""
+    trims (spin-up + trim_max_revs x iterations, the worst case) then settles and measures."""
     tm = cfg.time
-    trim_revs = tm.spinup_revs + tm.trim_revs * tm.trim_max_iter
+    trim_revs = tm.spinup_revs + tm.trim_max_revs * tm.trim_max_iter
     enc_revs = tm.settle_revs + tm.window_revs
     levels = [cfg.level_of(g) for g in cfg.graphs if cfg.level_of(g) != ""]
     n_cases = len(cfg.mu) * len(cfg.senses)
