@@ -201,8 +201,10 @@ REAL = {
     "components": "real",
     "mode": "inprocess",
     "cases": {"levels": [1], "mu": [0.1, 0.2], "senses": ["positive"]},
-    "time": {"steps_per_rev": 12, "spinup_revs": 1, "trim_revs": 1, "trim_max_iter": 1,
-             "settle_revs": 1, "window_revs": 2},
+    # trim_max_revs = trim_revs: the trim lasts exactly 2 revolutions, so the vortex is
+    # introduced at t = 4 pi and the faults below (at 2.5 revolutions) fall in its first one
+    "time": {"steps_per_rev": 12, "spinup_revs": 1, "trim_revs": 1, "trim_max_revs": 1,
+             "trim_max_iter": 1, "settle_revs": 1, "window_revs": 2},
     "build": {"n_blades": 3, "n_stations": 6, "lattice_origin_x": -1.5,
               "lattice_origin_y": -1.5, "lattice_origin_z": -2.0, "lattice_spacing": 0.5,
               "lattice_nx": 7, "lattice_ny": 7, "lattice_nz": 7},
