@@ -71,9 +71,9 @@ def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
 
 def study_estimate(cfg, s_rev: dict, speedup: float | None) -> dict:
     """Wall time of the run file's study from the measured per-revolution costs: each case
-    trims (spin-up + trim_revs x iterations, the worst case) then settles and measures."""
+    trims (spin-up + trim_max_revs x iterations, the worst case) then settles and measures."""
     tm = cfg.time
-    trim_revs = tm.spinup_revs + tm.trim_revs * tm.trim_max_iter
+    trim_revs = tm.spinup_revs + tm.trim_max_revs * tm.trim_max_iter
     enc_revs = tm.settle_revs + tm.window_revs
     levels = [cfg.level_of(g) for g in cfg.graphs if cfg.level_of(g) != ""]
     n_cases = len(cfg.mu) * len(cfg.senses)

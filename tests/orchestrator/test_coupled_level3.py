@@ -141,7 +141,11 @@ def test_level3_trim_and_settling(level3):
         # second-order ones (~5 %, module docstring) scale with the coning, i.e. with C_T:
         # 2 % off C_T* moves them by 0.1 %, so the operating point is checked to 2 %
         assert abs(row["CT_trim"] / CT_STAR - 1) < 0.02, (mu, row["CT_trim"])
-        # the measurement window is steady: per-revolution means within the trim tolerances
+        # the measurement window is steady: its two halves agree within the trim tolerances
+        # (settled, orchestrator/results.py). Whether the trim met its targets is not asserted:
+        # the hover trim does not within 4 iterations on this grid (make test 2026-12-15:
+        # trimmed = False at mu = 0; the operating point is checked to 2 % above), and the
+        # summary's trimmed column says so
         assert row["settled"], (mu, row)
 
 
