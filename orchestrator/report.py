@@ -196,8 +196,8 @@ def _unsteady_band(rows, level, paper, crit, inside, outside_needed):
 def finding4(rows, vortex):
     paper = "Level 1: the rotor does not settle for all advance ratios below about 0.10."
     crit = ("every level-1 case with mu < 0.10 is not settled, every one with mu >= 0.15 is "
-            "(the settled test of the summary: std of per-revolution means over the window "
-            "below the trim tolerances); needs cases on both sides.")
+            "(the summary's settled: the two halves of the window agree within the "
+            "variability and to twice the trim tolerances); needs cases on both sides.")
     return _unsteady_band(rows, 1, paper, crit, lambda m: m < LOW_MU,
                           {"below mu = 0.10": lambda m: m < LOW_MU,
                            "at mu >= 0.15": lambda m: m >= 0.15})
