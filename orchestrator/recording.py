@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.store import atomic_path
+
 #: V's core-centre outputs, in the order of Recorder.core's second axis
 CORE_PORTS = ("core_x", "core_y", "core_z")
 
@@ -102,6 +104,6 @@ class Recorder:
 
 
 def write_table(path: Path, names: list[str], data: np.ndarray) -> None:
-    with open(path, "w", newline="") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         f.write(",".join(names) + "\n")
         np.savetxt(f, data, delimiter=",", fmt="%.12e")

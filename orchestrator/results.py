@@ -31,13 +31,13 @@ Summary of a case, all relative to the trimmed state (means over the last trim r
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
 
 from components.common.trim import TrimResult
 from orchestrator.recording import Recorder
+from orchestrator.store import atomic_path, atomic_write_json
 
 SUMMARY_COLUMNS = [
     "graph", "level", "sense", "mu", "CT_trim", "theta0_deg", "theta1c_deg", "theta1s_deg",
@@ -132,7 +132,7 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
 
 
 def write_summary_csv(path: Path, rows: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -141,14 +141,8 @@ def write_summary_csv(path: Path, rows: list[dict]) -> None:
 
 
 def write_json(path: Path, data) -> None:
-    def default(o):
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, np.generic):
-            return o.item()
-        return str(o)
-
-    Path(path).write_text(json.dumps(data, indent=2, default=default) + "\n")
+    """Written atomically (orchestrator.store): a reader never sees half a file."""
+    atomic_write_json(path, data)
 
 
 def format_summary_table(rows: list[dict]) -> str:
@@ -217,7 +211,8 @@ def plot_history(path: Path, rec: Recorder, title: str, t_intro: float | None = 
             ax.axvline(t_intro / (2 * np.pi), color="k", ls=":", lw=0.8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 
@@ -255,7 +250,8 @@ def plot_summary(path: Path, rows: list[dict]) -> None:
         ax.set_ylabel(label)
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 
