@@ -1,10 +1,12 @@
 """VTK ImageData (.vti) output of cell-centred grid fields, for ParaView.
 
 The file is VTK XML ImageData, version 1.0, little endian, UInt64 block headers, with the data in
-one raw appended block. ``WholeExtent`` counts points (0..n per axis), so the cells are exactly
-the grid's cells; ``Origin`` is the low corner of cell (0, 0, 0) (the grid's origin) and every
-array is CellData. VTK orders cells with x fastest, so a (3, nx, ny, nz) field is written as its
-transpose (nz, ny, nx, 3): components interleaved, then i, then j, then k.
+one raw appended block. Every array is PointData on the lattice of the grid's cell centres
+(``Origin`` is the centre of cell (0, 0, 0), ``WholeExtent`` is 0..n-1 per axis), so ParaView's
+contour, glyph and stream-tracer filters work on the file as it is, with no cell-to-point
+averaging that would smear the cell values. VTK orders points with x fastest, so a
+(3, nx, ny, nz) field is written as its transpose (nz, ny, nx, 3): components interleaved, then i,
+then j, then k.
 """
 
 from __future__ import annotations
@@ -36,8 +38,8 @@ def _as_vtk_block(name: str, arr, grid: Grid, dtype) -> tuple[np.ndarray, int]:
 
 def write_vti(path, grid: Grid, fields: dict[str, np.ndarray], dtype=np.float32) -> str:
     """Write the cell fields (name -> (nx, ny, nz) scalar or (ncomp, nx, ny, nz) vector) to a
-    .vti file that ParaView opens. dtype: numpy float32 (default, half the size) or float64.
-    Returns the path written."""
+    .vti file that ParaView opens, as point data at the cell centres. dtype: numpy float32
+    (default, half the size) or float64. Returns the path written."""
     dt = np.dtype(dtype)
     if dt not in _VTK_TYPES:
         raise ValueError(f"vtk.write_vti: dtype={dt} must be float32 or float64")
@@ -55,9 +57,9 @@ def write_vti(path, grid: Grid, fields: dict[str, np.ndarray], dtype=np.float32)
         blocks.append(struct.pack("<Q", len(raw)) + raw)
         offset += 8 + len(raw)
     nx, ny, nz = grid.shape
-    ox, oy, oz = grid.origin
     h = grid.h
-    extent = f"0 {nx} 0 {ny} 0 {nz}"
+    ox, oy, oz = (float(o) + 0.5 * h for o in grid.origin)
+    extent = f"0 {nx - 1} 0 {ny - 1} 0 {nz - 1}"
     header = "\n".join([
         '<?xml version="1.0"?>',
         '<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" '
@@ -65,10 +67,10 @@ def write_vti(path, grid: Grid, fields: dict[str, np.ndarray], dtype=np.float32)
         f'  <ImageData WholeExtent="{extent}" Origin="{ox!r} {oy!r} {oz!r}" '
         f'Spacing="{h!r} {h!r} {h!r}" Direction="1 0 0 0 1 0 0 0 1">',
         f'    <Piece Extent="{extent}">',
-        '      <PointData>',
-        '      </PointData>',
-        f'      <CellData Scalars={quoteattr(str(next(iter(fields))))}>',
+        f'      <PointData Scalars={quoteattr(str(next(iter(fields))))}>',
         *arrays_xml,
+        '      </PointData>',
+        '      <CellData>',
         '      </CellData>',
         '    </Piece>',
         '  </ImageData>',

@@ -203,7 +203,7 @@ def test_snapshot_parameters_write_vti_files(tmp_path):
     reader = vtk.vtkXMLImageDataReader()
     reader.SetFileName(str(d / files[0]))
     reader.Update()
-    omega = vtk_to_numpy(reader.GetOutput().GetCellData().GetArray("omega"))
+    omega = vtk_to_numpy(reader.GetOutput().GetPointData().GetArray("omega"))
     peak = np.sqrt((omega.astype(float) ** 2).sum(axis=1)).max()
     assert peak == pytest.approx(2 * 1.359 * 0.0857 / 0.4484, rel=1e-6)
     with pytest.raises(ValueError, match="snapshot_every=-1"):

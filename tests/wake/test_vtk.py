@@ -25,12 +25,12 @@ def read_vti(path):
     assert root.get("header_type") == "UInt64"
     img = root.find("ImageData")
     ext = [int(v) for v in img.get("WholeExtent").split()]
-    shape = (ext[1] - ext[0], ext[3] - ext[2], ext[5] - ext[4])
+    shape = (ext[1] - ext[0] + 1, ext[3] - ext[2] + 1, ext[5] - ext[4] + 1)
     origin = [float(v) for v in img.get("Origin").split()]
     spacing = [float(v) for v in img.get("Spacing").split()]
     blob = raw[underscore:end_tag]
     fields = {}
-    for da in img.find("Piece").find("CellData"):
+    for da in img.find("Piece").find("PointData"):
         off = int(da.get("offset"))
         nbytes = struct.unpack("<Q", blob[off:off + 8])[0]
         dt = {"Float32": "<f4", "Float64": "<f8"}[da.get("type")]
@@ -53,7 +53,8 @@ def test_write_then_read_back(tmp_path, dtype):
     path = write_vti(tmp_path / "w.vti", grid, {"omega": omega, "index": index}, dtype=dtype)
     shape, origin, spacing, fields = read_vti(path)
     assert shape == grid.shape
-    assert origin == list(grid.origin) and spacing == [grid.h] * 3
+    # point data at the cell centres: the first point is the centre of cell (0, 0, 0)
+    assert origin == [o + 0.5 * grid.h for o in grid.origin] and spacing == [grid.h] * 3
     assert np.array_equal(fields["index"], index)
     tol = 0.0 if dtype is np.float64 else 1e-7  # float32 rounding: relative 2^-24
     assert np.allclose(fields["omega"], omega, rtol=tol, atol=0.0)
@@ -69,7 +70,7 @@ def test_rejects_bad_shape(tmp_path):
 
 
 def test_vtk_reader_reads_it_if_available(tmp_path):
-    # ParaView's own reader (vtkXMLImageDataReader) must see the same cells and values
+    # ParaView's own reader (vtkXMLImageDataReader) must see the same points and values
     vtk = pytest.importorskip("vtk")
     from vtk.util.numpy_support import vtk_to_numpy
 
@@ -81,16 +82,15 @@ def test_vtk_reader_reads_it_if_available(tmp_path):
     reader.SetFileName(str(path))
     reader.Update()
     img = reader.GetOutput()
-    assert img.GetNumberOfCells() == grid.n_cells
-    assert img.GetDimensions() == tuple(n + 1 for n in grid.shape)
-    assert np.allclose(img.GetOrigin(), grid.origin) and np.allclose(img.GetSpacing(), grid.h)
-    # VTK's cell id is i + nx (j + ny k): x fastest
-    got_f = vtk_to_numpy(img.GetCellData().GetArray("f"))
+    assert img.GetNumberOfPoints() == grid.n_cells
+    assert img.GetDimensions() == tuple(grid.shape)
+    assert np.allclose(img.GetSpacing(), grid.h)
+    # VTK's point id is i + nx (j + ny k): x fastest
+    got_f = vtk_to_numpy(img.GetPointData().GetArray("f"))
     assert np.array_equal(got_f, f.transpose(2, 1, 0).ravel())
-    got_v = vtk_to_numpy(img.GetCellData().GetArray("v"))
+    got_v = vtk_to_numpy(img.GetPointData().GetArray("v"))
     assert np.array_equal(got_v, v.transpose(3, 2, 1, 0).reshape(-1, 3))
-    # the centre of cell (i, j, k) is origin + h (i + 1/2, ...)
-    cid = 3 + grid.shape[0] * (4 + grid.shape[1] * 5)
-    bounds = img.GetCell(cid).GetBounds()
-    centre = [(bounds[2 * a] + bounds[2 * a + 1]) / 2 for a in range(3)]
+    # point (i, j, k) is the centre of cell (i, j, k): origin + h (i + 1/2, ...)
+    pid = 3 + grid.shape[0] * (4 + grid.shape[1] * 5)
+    centre = img.GetPoint(pid)
     assert np.allclose(centre, np.asarray(grid.origin) + grid.h * (np.array([3, 4, 5]) + 0.5))
