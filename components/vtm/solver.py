@@ -242,15 +242,14 @@ def boundary_outflow(omega: np.ndarray, vel: np.ndarray, h: float) -> float:
     outermost cells of |omega| h^2 times the outward normal velocity where it points out (the
     upwind flux, which is what the transport's zero-gradient outflow faces pass)."""
     rate = 0.0
-    mag = None
     for a in range(3):
         for idx, sign in ((0, -1.0), (-1, 1.0)):
             un = sign * np.take(vel[a], idx, axis=a)
             if not np.any(un > 0.0):
                 continue
-            if mag is None:
-                mag = np.sqrt(np.sum(omega * omega, axis=0))
-            rate += float(np.sum(np.maximum(un, 0.0) * np.take(mag, idx, axis=a)))
+            # |omega| of the face layer only: this runs every sub-step, the interior is not needed
+            face = np.take(omega, idx, axis=a + 1)
+            rate += float(np.sum(np.maximum(un, 0.0) * np.sqrt(np.sum(face * face, axis=0))))
     return rate * h * h
 
 
