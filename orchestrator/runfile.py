@@ -316,14 +316,21 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     return cfg
 
 
-def load_run_config(path: str | Path) -> RunConfig:
+def read_toml(path: str | Path, what: str = "run file") -> dict:
+    """The TOML document at ``path``; RunConfigError (a UsageError) naming the file when it is
+    missing or not valid TOML. ``what`` names it in the message ("run file", "scenario")."""
     p = Path(path)
     if not p.is_file():
-        raise RunConfigError(f"run file {str(path)!r} not found")
+        raise RunConfigError(f"{what} {str(path)!r} not found")
     try:
-        data = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise RunConfigError(f"run file {str(p)!r}: {exc}") from exc
+        raise RunConfigError(f"{what} {str(p)!r}: {exc}") from exc
+
+
+def load_run_config(path: str | Path) -> RunConfig:
+    p = Path(path)
+    data = read_toml(p)
     try:
         return run_config_from_dict(data, str(p), p.parent)
     except GraphError as exc:

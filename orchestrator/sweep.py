@@ -48,7 +48,6 @@ import re
 import signal
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -156,14 +155,10 @@ def _safe(s: str) -> str:
 
 def load_scenario(path: str | Path, mode: str | None = None) -> Scenario:
     """Read and validate a scenario file completely (UsageError naming the bad key/value)."""
+    from orchestrator.runfile import read_toml
+
     p = Path(path)
-    if not p.is_file():
-        raise UsageError(f"scenario {str(path)!r} not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"scenario {str(p)!r}: {exc}") from exc
-    return scenario_from_dict(data, str(p), p.parent, mode)
+    return scenario_from_dict(read_toml(p, "scenario"), str(p), p.parent, mode)
 
 
 def _resolve_graph_refs(doc: dict, base_dir: Path | None) -> None:
