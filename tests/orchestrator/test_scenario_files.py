@@ -89,3 +89,29 @@ def test_collective_only_trim_through_the_protocol_holds_the_cyclic():
     assert np.degrees(res.trim.controls[1:]).tolist() == pytest.approx([0.5, -1.0], abs=1e-12)
     assert abs(res.trim.CT / cfg.targets.CT - 1) < cfg.targets.tol_ct
     assert res.summary["theta1c_deg"] == pytest.approx(0.5, abs=1e-12)
+
+
+FIGURE_FILES = ["fig2.toml", "fig3.toml", "fig4.toml", "fig6.toml", "transverse.toml"]
+
+
+@pytest.mark.parametrize("name", FIGURE_FILES)
+def test_figure_files_run_on_the_convergence_studys_h02_configuration(name):
+    """Every figure file's W, V and exchange lattice are those of the h0.2 variant of
+    scenarios/convergence_quick.toml (docs/convergence.md: the grid the paper study uses), so
+    the grid and domain differences that study measures are the figures' uncertainty; only the
+    times (72 steps: its h0.2_spr72 variant) and the figure's own settings differ."""
+    from orchestrator.sweep import load_scenario
+
+    ref = next(c for c in load_scenario(SCENARIOS / "convergence_quick.toml").cases
+               if c.axes["variant"] == "h0.2_spr72")
+    cases = load_scenario(SCENARIOS / name).cases
+    assert cases
+    keys = ("grid_h", "grid_x0", "grid_y0", "grid_z0", "grid_nx", "grid_ny", "grid_nz",
+            "n_stations", "lattice_spacing", "lattice_origin_x", "lattice_origin_y",
+            "lattice_origin_z", "lattice_nx", "lattice_ny", "lattice_nz")
+    for c in cases:
+        for node, params in c.resolved["params"].items():
+            same = [k for k in keys if k in params]
+            assert ({k: params[k] for k in same}
+                    == {k: ref.resolved["params"][node][k] for k in same}), (name, node)
+        assert c.resolved["time"]["steps_per_rev"] == 72
