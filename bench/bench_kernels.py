@@ -38,8 +38,25 @@ from components.vtm.grid import Grid
 from components.vtm.transport import VorticityTransport
 from components.vtm.velocity import FreeSpaceVelocity
 
-#: the component's default grids: W (components/wake/component.py) and V (components/vortex)
-GRIDS = {"W default": (45, 32, 35), "V default": (70, 22, 24), "64^3": (64, 64, 64)}
+
+def _default_shape(config_cls) -> tuple[int, int, int]:
+    c = config_cls()
+    return (c.grid_nx, c.grid_ny, c.grid_nz)
+
+
+def measured_grids() -> dict[str, tuple[int, int, int]]:
+    """The grids measured: the components' defaults (read from their configs, so the rows
+    follow the defaults), the paper study's (scenarios/fig3.toml: W at 0.2 R and V at 0.3 R in
+    the 6 R box), the 2026-12-14 defaults the issue's figures were measured on (W 45 x 32 x 35,
+    V 70 x 22 x 24) and 64^3."""
+    from components.vortex.component import VortexConfig
+    from components.wake.component import WakeConfig
+
+    return {"W default": _default_shape(WakeConfig), "V default": _default_shape(VortexConfig),
+            "W paper": (60, 24, 42), "V paper": (40, 16, 28),
+            "W old": (45, 32, 35), "V old": (70, 22, 24), "64^3": (64, 64, 64)}
+
+
 SMOKE_GRIDS = {"smoke": (12, 10, 9)}
 
 
@@ -255,7 +272,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--json", default=None, help="also write the rows to this file")
     args = ap.parse_args(argv)
-    grids = SMOKE_GRIDS if args.smoke else GRIDS
+    grids = SMOKE_GRIDS if args.smoke else measured_grids()
     repeat = 2 if args.smoke else args.repeat
     transport, velocity = [], []
     print(f"numba threads {numba.get_num_threads()}, layer "

@@ -21,8 +21,11 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: the benchmarks that write a JSON record, and the key it is stored under
-RECORDED = {"bench_kernels.py": "kernels", "bench_study.py": "study"}
+#: the benchmarks that write a JSON record: (script, key it is stored under, extra arguments);
+#: bench_study.py runs on the components' default grids and on the paper study's
+#: (scenarios/fig4.toml: W 0.2 R, V 0.3 R in the 6 R box)
+RECORDED = [("bench_kernels.py", "kernels", []), ("bench_study.py", "study", []),
+            ("bench_study.py", "study_paper_grid", ["--run", "scenarios/fig4.toml"])]
 
 
 def commit() -> str:
@@ -41,27 +44,30 @@ def main(argv=None) -> int:
                     help="only the benchmarks whose figures go into the record, full size")
     ap.add_argument("--out", default=str(HERE / "results.json"))
     args = ap.parse_args(argv)
-    scripts = sorted(HERE.glob("bench_*.py"))
-    if args.smoke or args.recorded:
-        scripts = [s for s in scripts if s.name in RECORDED]
+    recorded = {name for name, _, _ in RECORDED}
+    runs = [(HERE / name, key, extra) for name, key, extra in RECORDED]
+    if not (args.smoke or args.recorded):
+        runs += [(s, None, []) for s in sorted(HERE.glob("bench_*.py")) if s.name not in recorded]
+    if args.smoke:  # the smoke sizes do not depend on the run file
+        runs = [r for r in runs if not r[2]]
     record = {"commit": commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "load_average_1min": os.getloadavg()[0], "cpus": os.cpu_count(),
               "smoke": args.smoke}
     status = 0
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp:
-        for script in scripts:
-            print(f"=== {script.name} ===", flush=True)
-            cmd = [sys.executable, str(script)]
-            js = Path(tmp) / f"{script.stem}.json"
-            if script.name in RECORDED:
+        for script, key, extra in runs:
+            print(f"=== {script.name} {' '.join(extra)} ===", flush=True)
+            cmd = [sys.executable, str(script), *extra]
+            js = Path(tmp) / f"{key}.json"
+            if key is not None:
                 cmd += ["--json", str(js)] + (["--smoke"] if args.smoke else [])
             t0 = time.perf_counter()
-            rc = subprocess.call(cmd)
+            rc = subprocess.call(cmd, cwd=HERE.parent)
             print(f"=== {script.name}: exit {rc}, {time.perf_counter() - t0:.1f} s wall ===\n",
                   flush=True)
             status = status or rc
-            if js.exists():
-                record[RECORDED[script.name]] = json.loads(js.read_text())
+            if key is not None and js.exists():
+                record[key] = json.loads(js.read_text())
     Path(args.out).write_text(json.dumps(record, indent=1) + "\n")
     print(f"results written to {args.out}")
     return status
