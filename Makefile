@@ -5,7 +5,13 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 FMU_DIR := build/fmus
 
-.PHONY: demo test lint fmus clean bench
+.PHONY: demo test lint fmus clean bench paper
+
+# `make paper`: the paper's figure sweeps, each resumable (a rerun skips finished cases), then one
+# report of the fig2, fig3 and fig4 folders together (README.md, "Reproducing the paper")
+PAPER := results/paper
+PAPER_SWEEPS := fig2 fig3 fig4 fig6 transverse
+PAPER_REPORT := fig2 fig3 fig4
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -22,6 +28,12 @@ demo: $(STAMP) fmus
 test: $(STAMP) fmus
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
+
+paper: $(STAMP) fmus
+	set -e; for f in $(PAPER_SWEEPS); do \
+	  $(VENV)/bin/encounter sweep scenarios/$$f.toml --workers 2 --out $(PAPER)/$$f; \
+	done
+	$(VENV)/bin/encounter plot $(addprefix $(PAPER)/,$(PAPER_REPORT)) --out $(PAPER)
 
 bench: $(STAMP) fmus
 	$(PY) bench/run_all.py

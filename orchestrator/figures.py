@@ -47,6 +47,12 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _row_root(root: Path, r: dict) -> Path:
+    """The sweep folder holding the row's case: its ``source_dir`` in a report combining
+    several folders (report.write_merged_report), else root."""
+    return Path(r["source_dir"]) if r.get("source_dir") else root
+
+
 def _truthy(v) -> bool:
     return v is True or str(v).lower() == "true"
 
@@ -246,8 +252,9 @@ def transverse_figure(path: Path, root: Path, rows: list[dict],
     plt = _plt()
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     for r in cases:
-        d = root / r["name"]
-        d = d if d.is_dir() else root / f"{r['name']}-{r['key']}"
+        base = _row_root(root, r)
+        d = base / r["name"]
+        d = d if d.is_dir() else base / f"{r['name']}-{r['key']}"
         if not (d / "history.csv").is_file():
             continue
         h = read_history(d / "history.csv")
@@ -380,6 +387,7 @@ def _render_surfaces(items, view: str, size=(520, 400)) -> np.ndarray:
 
 
 def _case_folder(root: Path, r: dict) -> Path:
+    root = _row_root(root, r)
     d = root / f"{r['name']}-{r['key']}"
     return d if d.is_dir() else root / r["name"]
 

@@ -11,10 +11,13 @@ in words and curves, not numbers.
 from __future__ import annotations
 
 import datetime
+import itertools
+import os
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.errors import UsageError
 from orchestrator.store import atomic_write_json, atomic_write_text, read_json
 
 AGREES, DISAGREES, UNRESOLVED = "agrees", "disagrees", "not resolved at this grid"
@@ -305,18 +308,26 @@ def _vortex_params(run: dict) -> dict | None:
     return None
 
 
-def summary_markdown(rows: list[dict]) -> str:
+def summary_markdown(rows: list[dict], folders: Path | None = None) -> str:
+    """The summary table; with ``folders`` (the report's folder) a first column gives each
+    row's source folder relative to it."""
     head = ("| case | level | sense | μ | ΔC_T/C_T* | Δβ0 | Δβ1c | Δβ1s | var C_T/C_T* | "
             "var β1c | core dz (R) | settled | trimmed | status |")
+    if folders is not None:
+        head = "| folder " + head
     lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
     for r in rows:
+        if folders is not None:
+            lines.append(f"| {_rel(r['source_dir'], folders)} ")
+        else:
+            lines.append("")
         if r.get("status") != "done":
-            lines.append(f"| {r['name']} | {r.get('level', '')} | {r.get('sense', '')} | "
-                         f"{r.get('mu', '')} | | | | | | | | | | {r.get('status')}"
-                         + (f": {r.get('component')} t={r.get('t_fail')}: {r.get('error')}"
-                            if r.get("status") == "failed" else "") + " |")
+            lines[-1] += (f"| {r['name']} | {r.get('level', '')} | {r.get('sense', '')} | "
+                          f"{r.get('mu', '')} | | | | | | | | | | {r.get('status')}"
+                          + (f": {r.get('component')} t={r.get('t_fail')}: {r.get('error')}"
+                             if r.get("status") == "failed" else "") + " |")
             continue
-        lines.append(
+        lines[-1] += (
             f"| {r['name']} | {r.get('level', '')} | {r['sense']} | {r['mu']:g} | "
             f"{_fmt(r['dCT_over_CT'])} | {_fmt(r['dbeta0_deg'], '+.2f')} | "
             f"{_fmt(r['dbeta1c_deg'], '+.2f')} | {_fmt(r['dbeta1s_deg'], '+.2f')} | "
@@ -358,13 +369,13 @@ def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
     return [p for p in out if p is not None]
 
 
-def write_report(root: Path) -> list[Path]:
-    """Draw the figures and write REPORT.md from root/summary.json and root/run.json."""
-    root = Path(root)
-    rows = read_json(root / "summary.json") or []
-    run = read_json(root / "run.json") or {}
-    vortex = _vortex_params(run)
-    axes = list(run.get("axes") or {})
+SUMMARY_NOTE = ("Angles in degrees; Δ = mean over the window minus trim; var = std of the "
+                "window's content below N/rev (its periodogram, orchestrator/results.py).")
+
+
+def _figures_and_findings(root: Path, rows: list[dict], axes: list[str], vortex: dict | None,
+                          wanted, introduce) -> tuple[list[Path], list[dict]]:
+    """The figures (into root) and the findings of every combination of the row axes."""
     combos = sorted({tuple(r.get(a) for a in axes) for r in rows}, key=str) or [()]
     figs, findings = [], []
     for combo in combos:
@@ -372,11 +383,36 @@ def write_report(root: Path) -> list[Path]:
         label = ", ".join(f"{a} = {v}" for a, v in zip(axes, combo))
         suffix = "" if len(combos) == 1 else "_" + "_".join(
             str(v) if a == "variant" else f"{a.split('.')[-1]}{v}" for a, v in zip(axes, combo))
-        figs += draw_figures(root, sub, vortex, run.get("figures"), suffix,
-                             run.get("introduce"))
+        figs += draw_figures(root, sub, vortex, wanted, suffix, introduce)
         for f in evaluate(sub, vortex):
             f["axes"] = label
             findings.append(f)
+    return figs, findings
+
+
+def _findings_markdown(findings: list[dict]) -> list[str]:
+    lines = ["## Findings", "", "| finding | verdict |", "|---|---|"]
+    for f in findings:
+        lines.append(f"| {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''} | "
+                     f"**{f['verdict']}** |")
+    lines.append("")
+    for f in findings:
+        lines += [f"### {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''}: "
+                  f"{f['verdict']}", "", f"*Paper:* {f['paper']}", "",
+                  f"*Criterion:* {f['criterion']}", "", "*This run:*", ""]
+        lines += [f"- {x}" for x in f["found"]]
+        lines.append("")
+    return lines
+
+
+def write_report(root: Path) -> list[Path]:
+    """Draw the figures and write REPORT.md from root/summary.json and root/run.json."""
+    root = Path(root)
+    rows = read_json(root / "summary.json") or []
+    run = read_json(root / "run.json") or {}
+    vortex = _vortex_params(run)
+    figs, findings = _figures_and_findings(root, rows, list(run.get("axes") or {}), vortex,
+                                           run.get("figures"), run.get("introduce"))
     from orchestrator.figures import redraw_histories
 
     figs += redraw_histories(root)
@@ -388,28 +424,149 @@ def write_report(root: Path) -> list[Path]:
              f", git {run.get('git_commit') or 'n/a'}, code {run.get('code_version', '?')}.",
              "", "Verdicts are computed from the summary rows by orchestrator/report.py with the "
              "criterion quoted in each section; 'not resolved at this grid' means the run has "
-             "no case that can decide the finding.", "", "## Findings", ""]
-    lines.append("| finding | verdict |")
-    lines.append("|---|---|")
-    for f in findings:
-        lines.append(f"| {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''} | "
-                     f"**{f['verdict']}** |")
-    lines.append("")
-    for f in findings:
-        lines += [f"### {f['title']}{' (' + f['axes'] + ')' if f['axes'] else ''}: "
-                  f"{f['verdict']}", "", f"*Paper:* {f['paper']}", "",
-                  f"*Criterion:* {f['criterion']}", "", "*This run:*", ""]
-        lines += [f"- {x}" for x in f["found"]]
-        lines.append("")
-    lines += ["## Figures", ""]
+             "no case that can decide the finding.", "", *_findings_markdown(findings),
+             "## Figures", ""]
     for p in figs:
         if p.parent == root:
             lines.append(f"![{p.stem}]({p.name})")
     lines += ["", "Histories (measurement window shaded): " + ", ".join(
         f"[{p.parent.name}]({p.parent.name}/{p.name})" for p in figs if p.parent != root), "",
-              "## Summary", "", summary_markdown(rows), "",
-              "Angles in degrees; Δ = mean over the window minus trim; var = std of the "
-              "window's content below N/rev (its periodogram, orchestrator/results.py).", ""]
+              "## Summary", "", summary_markdown(rows), "", SUMMARY_NOTE, ""]
     atomic_write_text(root / "REPORT.md", "\n".join(lines))
     atomic_write_json(root / "findings.json", findings)
     return [root / "REPORT.md", *figs]
+
+
+# -- one report from several sweep folders --------------------------------------------------------
+
+#: the figures a folder's report draws when its run.json names none (draw_figures' default)
+DEFAULT_FIGURES = ("fig2", "fig3", "fig4", "fig5")
+#: what makes two folders' vortices the same one (the rest of V's parameters is its grid, its
+#: numerics and what varies per case: mu, sense, free)
+VORTEX_IDENTITY = ("profile", "rc", "vc", "axis_x0", "axis_y0", "axis_z0", "axis_dx", "axis_dy",
+                   "axis_dz")
+
+
+def _trim_ct(run: dict):
+    for c in run.get("cases", []):
+        ct = c["resolved"].get("targets", {}).get("CT")
+        if ct is not None:
+            return ct
+    return None
+
+
+def _grid_h(run: dict, kind: str) -> str:
+    """The grid_h values of the ``kind`` nodes over the folder's cases, e.g. '0.2'."""
+    hs = set()
+    for c in run.get("cases", []):
+        for node, p in c["resolved"]["params"].items():
+            if c.get("kinds", {}).get(node) == kind and "grid_h" in p:
+                hs.add(float(p["grid_h"]))
+    return ", ".join(f"{h:g}" for h in sorted(hs)) or "—"
+
+
+def _row_ident(r: dict, axes: list[str]) -> tuple:
+    return (r.get("level"), round(float(r["mu"]), 6) if r.get("mu") is not None else None,
+            r.get("sense"), r.get("graph"), *(r.get(a) for a in axes))
+
+
+def read_sources(dirs: list[Path], out: Path) -> list[dict]:
+    """Each folder's summary.json rows and run.json, checked for one combined report: a
+    UsageError (one line, naming the folders and the value) unless every folder is a sweep
+    folder other than ``out`` (and not holding it), the folders trim to one C_T* and have one
+    vortex, and no (level, mu, sense, graph, row axes) appears in two of them."""
+    out_r = Path(out).resolve()
+    sources = []
+    for d in map(Path, dirs):
+        rows, run = read_json(d / "summary.json"), read_json(d / "run.json")
+        if not isinstance(rows, list) or not isinstance(run, dict):
+            raise UsageError(f"{str(d)!r}: no summary.json and run.json (not a sweep output "
+                             f"folder)")
+        if d.resolve() == out_r or d.resolve() in out_r.parents:
+            where = "is" if d.resolve() == out_r else "is inside"
+            raise UsageError(f"--out {str(out)!r} {where} the source folder {str(d)!r}: the "
+                             f"combined report does not write into its sources")
+        sources.append({"dir": d, "rows": rows, "run": run})
+    for a, b in itertools.combinations(sources, 2):
+        ca, cb = _trim_ct(a["run"]), _trim_ct(b["run"])
+        if ca is not None and cb is not None and ca != cb:
+            raise UsageError(f"{str(a['dir'])!r} and {str(b['dir'])!r} trim to different "
+                             f"C_T*: {ca!r} and {cb!r}; their rows are not comparable")
+        va, vb = _vortex_params(a["run"]), _vortex_params(b["run"])
+        if va is None or vb is None:   # a folder without a vortex (Fig. 2) has nothing to differ
+            continue
+        for k in VORTEX_IDENTITY:
+            if va.get(k) != vb.get(k):
+                raise UsageError(f"{str(a['dir'])!r} and {str(b['dir'])!r} have different "
+                                 f"vortices: {k} = {va.get(k)!r} and {vb.get(k)!r}; their rows "
+                                 f"are not comparable")
+    axes = list(dict.fromkeys(a for s in sources for a in (s["run"].get("axes") or {})))
+    seen = {}
+    for s in sources:
+        for r in s["rows"]:
+            ident = _row_ident(r, axes)
+            if ident in seen and seen[ident] != s["dir"]:
+                what = ", ".join(f"{k} = {v!r}" for k, v in zip(
+                    ["level", "mu", "sense", "graph", *axes], ident))
+                raise UsageError(f"{str(seen[ident])!r} and {str(s['dir'])!r} both hold the "
+                                 f"case {what}: one of them must go")
+            seen[ident] = s["dir"]
+    return sources
+
+
+def _rel(path: Path, out: Path) -> str:
+    return Path(os.path.relpath(Path(path).resolve(), Path(out).resolve())).as_posix()
+
+
+def sources_markdown(sources: list[dict], out: Path) -> str:
+    head = ("| folder | scenario | description | git commit | code version | cases done | "
+            "W grid_h (R) | V grid_h (R) |")
+    lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
+    for s in sources:
+        run, rows, rel = s["run"], s["rows"], _rel(s["dir"], out)
+        done = sum(r.get("status") == "done" for r in rows)
+        lines.append(f"| [{rel}]({rel}/REPORT.md) | `{run.get('scenario', '?')}` | "
+                     f"{run.get('description') or ''} | {run.get('git_commit') or 'n/a'} | "
+                     f"{run.get('code_version', '?')} | {done} / {len(rows)} | "
+                     f"{_grid_h(run, 'Wake')} | {_grid_h(run, 'Vortex')} |")
+    return "\n".join(lines)
+
+
+def write_merged_report(dirs: list[Path], out: Path) -> list[Path]:
+    """Figures, REPORT.md and findings.json in ``out`` from the rows of several sweep folders
+    together (read_sources checks that they can share a figure); every row keeps its folder
+    (``source_dir``), the history links point into the folders, and nothing in them is
+    written."""
+    out = Path(out)
+    sources = read_sources(dirs, out)
+    rows = [{**r, "source_dir": str(s["dir"])} for s in sources for r in s["rows"]]
+    runs = [s["run"] for s in sources]
+    vortex = next((v for v in map(_vortex_params, runs) if v is not None), None)
+    axes = list(dict.fromkeys(a for run in runs for a in (run.get("axes") or {})))
+    wanted = list(dict.fromkeys(f for run in runs for f in (run.get("figures")
+                                                             or DEFAULT_FIGURES)))
+    introduce = next((run["introduce"] for run in runs if run.get("introduce")), None)
+    figs, findings = _figures_and_findings(out, rows, axes, vortex, wanted, introduce)
+    done = sum(r.get("status") == "done" for r in rows)
+    lines = [f"# Report: {len(sources)} sweep folders together", "",
+             f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} "
+             f"by `encounter plot` from the `summary.json` of the folders below ({done} of "
+             f"{len(rows)} cases done), every finding judged on their rows together.", "",
+             "## Sources", "", sources_markdown(sources, out), "",
+             "Verdicts are computed from the summary rows by orchestrator/report.py with the "
+             "criterion quoted in each section; 'not resolved at this grid' means the folders "
+             "hold no case that can decide the finding.", "", *_findings_markdown(findings),
+             "## Figures", ""]
+    lines += [f"![{p.stem}]({p.name})" for p in figs]
+    lines.append("")
+    for s in sources:
+        hist = sorted(p / "history.png" for p in Path(s["dir"]).iterdir()
+                      if p.is_dir() and not p.name.startswith(".")
+                      and (p / "history.png").is_file())
+        if hist:
+            lines += [f"Histories of {_rel(s['dir'], out)} (measurement window shaded): "
+                      + ", ".join(f"[{p.parent.name}]({_rel(p, out)})" for p in hist), ""]
+    lines += ["## Summary", "", summary_markdown(rows, folders=out), "", SUMMARY_NOTE, ""]
+    atomic_write_text(out / "REPORT.md", "\n".join(lines))
+    atomic_write_json(out / "findings.json", findings)
+    return [out / "REPORT.md", *figs]

@@ -827,10 +827,15 @@ def register(subparsers) -> None:
     p.add_argument("--no-report", action="store_true", help="skip figures and REPORT.md")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cli_sweep)
-    q = subparsers.add_parser("plot", help="redraw the figures and REPORT.md of a sweep folder",
+    q = subparsers.add_parser("plot", help="redraw the figures and REPORT.md of sweep folders",
                               description="Redraw the paper-style figures and REPORT.md from "
-                                          "the results saved in DIR (nothing is recomputed).")
-    q.add_argument("dir", help="sweep output folder (holds run.json and summary.json)")
+                                          "the results saved in DIR (nothing is recomputed); "
+                                          "with several folders, one report of their rows "
+                                          "together, written to --out.")
+    q.add_argument("dir", nargs="+", metavar="DIR",
+                   help="sweep output folder (holds run.json and summary.json)")
+    q.add_argument("--out", help="folder for the combined report (required with several DIR; "
+                                 "not one of them); the folders themselves are not written")
     q.set_defaults(func=cli_plot)
 
 
@@ -877,11 +882,21 @@ def cli_sweep(args) -> int:
 
 
 def cli_plot(args) -> int:
-    root = Path(args.dir)
-    if not (root / "summary.json").is_file():
-        raise UsageError(f"{str(root)!r}: no summary.json (not a sweep output folder)")
-    from orchestrator.report import write_report
+    from orchestrator.console import check_out_dir
 
-    paths = write_report(root)
+    for d in map(Path, args.dir):
+        if not (d / "summary.json").is_file():
+            raise UsageError(f"{str(d)!r}: no summary.json (not a sweep output folder)")
+    if args.out is None and len(args.dir) > 1:
+        raise UsageError(f"{len(args.dir)} folders {' '.join(args.dir)}: a combined report "
+                         f"needs --out OUT")
+    if args.out is None:
+        from orchestrator.report import write_report
+
+        paths = write_report(Path(args.dir[0]))
+    else:
+        from orchestrator.report import write_merged_report
+
+        paths = write_merged_report([Path(d) for d in args.dir], check_out_dir(args.out))
     print(f"encounter plot: {', '.join(str(p) for p in paths)}")
     return 0
