@@ -501,7 +501,7 @@ def read_sources(dirs: list[Path], out: Path) -> list[dict]:
                                  f"vortices: {k} = {va.get(k)!r} and {vb.get(k)!r}; their rows "
                                  f"are not comparable")
     axes = list(dict.fromkeys(a for s in sources for a in (s["run"].get("axes") or {})))
-    seen = {}
+    seen, keys = {}, {}
     for s in sources:
         for r in s["rows"]:
             ident = _row_ident(r, axes)
@@ -510,7 +510,14 @@ def read_sources(dirs: list[Path], out: Path) -> list[dict]:
                     ["level", "mu", "sense", "graph", *axes], ident))
                 raise UsageError(f"{str(seen[ident])!r} and {str(s['dir'])!r} both hold the "
                                  f"case {what}: one of them must go")
+            # the same configuration under other axis labels (an axis at its default value)
+            key = r.get("key")
+            if key and keys.get(key, s["dir"]) != s["dir"]:
+                raise UsageError(f"{str(keys[key])!r} and {str(s['dir'])!r} both hold the "
+                                 f"case {r.get('name')!r} (key {key}): one of them must go")
             seen[ident] = s["dir"]
+            if key:
+                keys[key] = s["dir"]
     return sources
 
 

@@ -38,7 +38,7 @@ def _folder(root: Path, levels, patch=None, mu=(0.2, 0.3)) -> Path:
     for c in scen.cases:
         ct, b1c = VALUES[c.level]
         rows.append({"key": c.key, "name": c.name, "graph": c.graph, "level": c.level,
-                     "mu": c.mu, "sense": c.sense, "status": "done", "dCT_over_CT": ct,
+                     "mu": c.mu, "sense": c.sense, **c.axes, "status": "done", "dCT_over_CT": ct,
                      "dbeta0_deg": 0.4, "dbeta1c_deg": b1c, "dbeta1s_deg": 1.6,
                      "var_CT_over_CT": 0.003, "var_beta1c_deg": 0.01, "var_beta1s_deg": 0.01,
                      "core_dz_R": 0.0, "settled": True, "trim_converged": True})
@@ -90,6 +90,15 @@ def test_one_folder_is_todays_report(tmp_path):
     assert _without_generated(via_cli) == _without_generated((d / "REPORT.md").read_text())
     assert "## Sources" not in via_cli and "| folder |" not in via_cli
     assert _finding3(d / "findings.json") == AGREES
+
+
+def test_one_folder_with_out_writes_only_there(tmp_path):
+    d = _folder(tmp_path / "one", (0, 1, 2, 3))
+    before = sorted(p.name for p in d.iterdir())
+    assert main(["plot", str(d), "--out", str(tmp_path / "out")]) == 0
+    assert sorted(p.name for p in d.iterdir()) == before
+    assert _finding3(tmp_path / "out" / "findings.json") == AGREES
+    assert "## Sources" in (tmp_path / "out" / "REPORT.md").read_text()
 
 
 def _refused(capsys, argv, out: Path, needle: str) -> None:
@@ -144,3 +153,12 @@ def test_a_case_in_two_folders_is_refused(tmp_path, capsys):
     out = tmp_path / "out"
     _refused(capsys, ["plot", str(a), str(b), "--out", str(out)], out,
              "level = 2, mu = 0.3, sense = 'positive'")
+
+
+def test_the_same_configuration_under_an_axis_label_is_refused(tmp_path, capsys):
+    # lock_number 4.8 is the toy rotor's default: the axis folder's cases are plain's, same keys
+    plain = _folder(tmp_path / "plain", (2, 3))
+    axis = _folder(tmp_path / "axis", (2, 3), {"sweep": {"rotor.lock_number": [4.8]}})
+    out = tmp_path / "out"
+    _refused(capsys, ["plot", str(plain), str(axis), "--out", str(out)], out,
+             "level2_mu0.200_positive_lock_number4.8")
