@@ -340,32 +340,38 @@ def summary_markdown(rows: list[dict], folders: Path | None = None) -> str:
 def draw_figures(root: Path, rows: list[dict], vortex: dict | None, wanted=None,
                  suffix: str = "", introduce: dict | None = None) -> list[Path]:
     """The paper's figures the rows can fill (or those ``wanted`` names), as
-    ``fig<N><suffix>.png`` in root."""
+    ``fig<N><suffix>.png`` in root. In a combined report ``wanted`` maps each figure to the
+    source folders that want it, and a figure draws the rows of those folders only."""
     from orchestrator import figures as fg
 
     def want(name):
         return name in wanted if wanted else name not in ("transverse", "fig6")
 
+    def of(name):
+        if isinstance(wanted, dict):
+            return [r for r in rows if r.get("source_dir") in wanted[name]]
+        return rows
+
     out = []
     if want("fig3"):
-        out.append(fg.figure_response(root / f"fig3{suffix}.png", rows, (2, 3),
+        out.append(fg.figure_response(root / f"fig3{suffix}.png", of("fig3"), (2, 3),
                                       "Fig. 3: response to the vortex, levels 2 and 3",
                                       vortex=vortex))
     if want("fig4"):
-        out.append(fg.figure_response(root / f"fig4{suffix}.png", rows, (0, 1),
+        out.append(fg.figure_response(root / f"fig4{suffix}.png", of("fig4"), (0, 1),
                                       "Fig. 4: response to the vortex, levels 0 and 1",
                                       vortex=vortex, reference_level=2))
     if want("fig5"):
-        out.append(fg.figure_response(root / f"fig5{suffix}.png", rows, (0, 1),
+        out.append(fg.figure_response(root / f"fig5{suffix}.png", of("fig5"), (0, 1),
                                       "Fig. 5: long-period variability, levels 0 and 1",
                                       quantities=fg.VARIABILITY, analytic=False))
     if want("fig2"):
-        out.append(fg.figure2(root / f"fig2{suffix}.png", rows))
+        out.append(fg.figure2(root / f"fig2{suffix}.png", of("fig2")))
     if want("fig6"):
-        out.append(fg.figure6(root / f"fig6{suffix}.png", root, rows))
+        out.append(fg.figure6(root / f"fig6{suffix}.png", root, of("fig6")))
     if want("transverse"):
-        out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root, rows,
-                                        (introduce or {}).get("axis_x")))
+        out.append(fg.transverse_figure(root / f"transverse{suffix}.png", root,
+                                        of("transverse"), (introduce or {}).get("axis_x")))
     return [p for p in out if p is not None]
 
 
@@ -550,8 +556,10 @@ def write_merged_report(dirs: list[Path], out: Path) -> list[Path]:
     runs = [s["run"] for s in sources]
     vortex = next((v for v in map(_vortex_params, runs) if v is not None), None)
     axes = list(dict.fromkeys(a for run in runs for a in (run.get("axes") or {})))
-    wanted = list(dict.fromkeys(f for run in runs for f in (run.get("figures")
-                                                             or DEFAULT_FIGURES)))
+    wanted = {}
+    for src in sources:
+        for f in src["run"].get("figures") or DEFAULT_FIGURES:
+            wanted.setdefault(f, set()).add(str(src["dir"]))
     introduce = next((run["introduce"] for run in runs if run.get("introduce")), None)
     figs, findings = _figures_and_findings(out, rows, axes, vortex, wanted, introduce)
     done = sum(r.get("status") == "done" for r in rows)

@@ -19,7 +19,7 @@ from test_sweep import TOY
 from orchestrator.cli import main
 from orchestrator.report import AGREES, UNRESOLVED, write_report
 from orchestrator.store import atomic_write_json
-from orchestrator.sweep import scenario_from_dict, write_run_json
+from orchestrator.sweep import run_sweep, scenario_from_dict, write_run_json
 
 #: level -> (dCT/CT*, dbeta1c deg): levels 0 and 1 within finding 3's margins of level 2
 VALUES = {0: (0.24, -8.1), 1: (0.26, -7.9), 2: (0.25, -8.0), 3: (0.29, -8.3)}
@@ -80,6 +80,27 @@ def test_the_combined_report_resolves_finding_3_that_each_folder_alone_cannot(tm
     assert report.count("| ../levels01 | level") == 4
     # the sources are not written by the combined report
     assert {p: p.read_bytes() for d in (hi, lo) for p in d.rglob("*")} == written
+
+
+def test_a_figure_draws_the_rows_of_the_folders_that_want_it(tmp_path):
+    # a toy sweep that wants only the transverse figure (histories read from its own folder)
+    doc = copy.deepcopy(TOY) | {"figures": ["transverse"]}
+    doc["output"] = doc["output"] | {"plots": True}
+    doc["cases"] = {"levels": [1], "mu": [0.15], "senses": ["positive"]}
+    tr = tmp_path / "transverse"
+    run_sweep(scenario_from_dict(doc, source="transverse.toml"), tr, workers=0, progress=False,
+              echo=lambda *_: None)
+    hi = _folder(tmp_path / "levels23", (2, 3))
+    before = {p: p.stat().st_mtime_ns for p in tr.rglob("*")}
+    out = tmp_path / "out"
+    assert main(["plot", str(hi), str(tr), "--out", str(out)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in tr.rglob("*")} == before
+    # Fig. 3 from levels23; the level-1 case is in no Fig. 4 or 5: its folder wants neither
+    assert {p.name for p in out.glob("*.png")} == {"fig3.png", "transverse.png"}
+    case = next(p for p in tr.iterdir() if p.name.startswith("level1_mu0.150_positive-"))
+    # the history link points into the source folder
+    link = f"[{case.name}](../transverse/{case.name}/history.png)"
+    assert link in (out / "REPORT.md").read_text()
 
 
 def test_one_folder_is_todays_report(tmp_path):
