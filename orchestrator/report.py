@@ -492,6 +492,8 @@ def read_sources(dirs: list[Path], out: Path) -> list[dict]:
             where = "is" if d.resolve() == out_r else "is inside"
             raise UsageError(f"--out {str(out)!r} {where} the source folder {str(d)!r}: the "
                              f"combined report does not write into its sources")
+        if any(d.resolve() == s["dir"].resolve() for s in sources):
+            raise UsageError(f"{str(d)!r}: given twice")
         sources.append({"dir": d, "rows": rows, "run": run})
     for a, b in itertools.combinations(sources, 2):
         ca, cb = _trim_ct(a["run"]), _trim_ct(b["run"])

@@ -144,6 +144,12 @@ def test_a_folder_that_is_not_a_sweep_is_refused(tmp_path, capsys):
              tmp_path / "out", repr(str(tmp_path / "empty")))
 
 
+def test_a_folder_given_twice_is_refused(tmp_path, capsys):
+    a = _folder(tmp_path / "a", (2, 3))
+    _refused(capsys, ["plot", str(a), str(tmp_path / "a" / "."), "--out", str(tmp_path / "out")],
+             tmp_path / "out", "given twice")
+
+
 def test_out_that_is_one_of_the_folders_is_refused(tmp_path, capsys):
     a, b = _folder(tmp_path / "a", (2, 3)), _folder(tmp_path / "b", (0, 1))
     before = sorted(p.name for p in b.iterdir())
