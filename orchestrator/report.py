@@ -485,9 +485,9 @@ def read_sources(dirs: list[Path], out: Path) -> list[dict]:
     sources = []
     for d in map(Path, dirs):
         rows, run = read_json(d / "summary.json"), read_json(d / "run.json")
-        if not isinstance(rows, list) or not isinstance(run, dict):
-            raise UsageError(f"{str(d)!r}: no summary.json and run.json (not a sweep output "
-                             f"folder)")
+        for name, doc, kind in (("summary.json", rows, list), ("run.json", run, dict)):
+            if not isinstance(doc, kind):
+                raise UsageError(f"{str(d)!r}: no readable {name} (not a sweep output folder)")
         if d.resolve() == out_r or d.resolve() in out_r.parents:
             where = "is" if d.resolve() == out_r else "is inside"
             raise UsageError(f"--out {str(out)!r} {where} the source folder {str(d)!r}: the "

@@ -150,6 +150,13 @@ def test_a_folder_given_twice_is_refused(tmp_path, capsys):
              tmp_path / "out", "given twice")
 
 
+def test_a_folder_without_run_json_is_refused(tmp_path, capsys):
+    a, b = _folder(tmp_path / "a", (2, 3)), _folder(tmp_path / "b", (0, 1))
+    (b / "run.json").unlink()
+    _refused(capsys, ["plot", str(a), str(b), "--out", str(tmp_path / "out")],
+             tmp_path / "out", f"{str(b)!r}: no readable run.json")
+
+
 def test_out_that_is_one_of_the_folders_is_refused(tmp_path, capsys):
     a, b = _folder(tmp_path / "a", (2, 3)), _folder(tmp_path / "b", (0, 1))
     before = sorted(p.name for p in b.iterdir())
