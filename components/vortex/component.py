@@ -15,9 +15,9 @@ Modes:
 - free (``free = True``, level 0, Eq. 16): delta evolves on V's own grid by the perturbation form
   of Eq. 15 (components.vortex.perturbation), convected by -mu x_hat + v0 + v(delta) + v_ext, with
   v_ext the wake velocity received on the exchange lattice, interpolated to V's grid. The
-  reference vortex omega0 translates with v_ext where its axis leaves V's grid (reference_motion =
-  'ends'), which sets how the vortex outside the grid moves and makes a uniform v_ext an exact
-  rigid translation (docs/vortex.md, "Reference motion").
+  reference vortex omega0 translates with v_ext where the free stream carries its axis into V's
+  grid (reference_motion = 'upstream'), which sets how the vortex outside the grid moves and
+  makes a uniform v_ext an exact rigid translation (docs/vortex.md, "Reference motion").
 
 Outputs after do_step(t, dt) describe t + dt: v_probe at the probe_x inputs (which A publishes
 for t + dt), v_lattice at the exchange-lattice nodes, and core_x/core_y/core_z, the centre of the
@@ -55,7 +55,7 @@ from components.vtm.transport import LIMITERS
 from components.vtm.velocity import METHODS, PRECISIONS
 
 SENSES = {"positive": 1, "negative": -1}
-REFERENCE_MOTIONS = ("ends", "fixed")
+REFERENCE_MOTIONS = ("upstream", "ends", "fixed")
 
 
 @dataclass
@@ -76,12 +76,15 @@ class VortexConfig(ExchangeLatticeConfig):
                        "1-3, Eq. 17: v(omega_V) is Eq. 21 for all time")
     mu: float = param(0.0, "OmegaR", "advance ratio; the free stream is (-mu, 0, 0)")
     reference_motion: str = param(
-        "ends", "1", "free mode: 'ends' translates the undisturbed reference vortex with the "
-        "external velocity normal to its axis where the axis leaves V's grid (core-weighted "
-        "mean over the last two cells at each end), so the vortex outside the grid moves as it "
-        "does at the grid's ends and a uniform external flow translates the whole vortex "
-        "(Galilean invariance); 'fixed' keeps the reference where the free stream alone takes "
-        "it, so the vortex outside V's grid never moves", choices=REFERENCE_MOTIONS)
+        "upstream", "1", "free mode: 'upstream' translates the undisturbed reference vortex "
+        "with the external velocity normal to its axis where the free stream carries the "
+        "vortex into V's grid (core-weighted mean over the last two cells at that end; both "
+        "ends when the axis is more than 45 deg from the stream or mu = 0), so a uniform "
+        "external flow translates the whole vortex (Galilean invariance) and the vortex ahead "
+        "of the grid moves as it does where it enters; 'ends' uses both ends always (it drags "
+        "the whole vortex with the wake's velocity at the downstream end, docs/vortex.md); "
+        "'fixed' keeps the reference where the free stream alone takes it, so the vortex "
+        "outside V's grid never moves", choices=REFERENCE_MOTIONS)
     grid_x0: float = param(-7.05, "R", "V's grid: low corner of cell (0, 0, 0), x (the default "
                            "grid reaches 4.5 R or more beyond the disc fore and aft: shorter "
                            "grids pin the vortex too close to the rotor, docs/vortex.md; and it "
@@ -246,7 +249,7 @@ class VortexComponent(Component):
     def axis_point(self, t: float) -> np.ndarray:
         """A point of the undisturbed (reference) axis at time t, for t within the last step:
         carried by the free stream from axis_point0, plus the translation with the external
-        flow accumulated up to the current time (reference_motion = 'ends')."""
+        flow accumulated up to the current time (reference_motion 'upstream' or 'ends')."""
         return self.axis_point0 + self.drift * t + self.offset
 
     def undisturbed_velocity(self, points: np.ndarray, t: float) -> np.ndarray:
@@ -339,18 +342,34 @@ class VortexComponent(Component):
         return n
 
     def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:
-        """Velocity of the reference vortex over the coming step. reference_motion = 'ends':
-        the mean of the external velocity u_ext (3, nx, ny, nz) over the two ends of the core
-        inside V's grid, weighted by the undisturbed core's vorticity within the core window
-        (perturbation.PerturbationSolver.end_weights), less its component along the axis (which
-        does not move a straight vortex). A uniform u_ext is returned exactly, whatever the
-        weights. Zero if there is no external velocity or the reference is 'fixed'."""
+        """Velocity of the reference vortex over the coming step: the mean of the external
+        velocity u_ext (3, nx, ny, nz) over the ends of the core inside V's grid that
+        ``reference_ends`` names, weighted by the undisturbed core's vorticity within the core
+        window (perturbation.PerturbationSolver.end_weights), less its component along the
+        axis (which does not move a straight vortex). A uniform u_ext is returned exactly,
+        whatever the weights. Zero if there is no external velocity or the reference is
+        'fixed'."""
         if u_ext is None or self.config.reference_motion == "fixed":
             return np.zeros(3)
         weights = self.reference.end_weights(self.axis_point(self.t),
-                                          self.config.core_window * self.config.rc)
+                                             self.config.core_window * self.config.rc,
+                                             self.reference_ends())
         u = np.einsum("cijk,ijk->c", u_ext, weights) / float(weights.sum())
         return u - (u @ self.axis) * self.axis
+
+    def reference_ends(self) -> tuple[str, ...]:
+        """The ends of the axis in V's grid whose external velocity moves the reference:
+        'upstream': the end where the free stream (-mu, 0, 0) carries the vortex into the grid
+        ("high", the largest s = (x - p) . axis, when the stream runs along -axis), since the
+        vortex there has only met the flow ahead of the grid, while the downstream end has
+        crossed the wake; both ends when mu = 0 or the axis is more than 45 deg from the
+        stream (the stream then sweeps the vortex across, and neither end is upstream).
+        'ends': both."""
+        along = -self.config.mu * float(self.axis[0])   # free stream . axis
+        if (self.config.reference_motion == "ends" or self.config.mu == 0.0
+                or abs(along) < self.config.mu / np.sqrt(2.0)):
+            return ("low", "high")
+        return ("high",) if along < 0.0 else ("low",)
 
     def _check_core_inside(self, t: float) -> None:
         """The reference axis must keep the core window inside V's grid cross-section, where

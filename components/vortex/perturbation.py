@@ -209,16 +209,18 @@ class ReferenceVortex:
         two)."""
         return self.axis[d] * (-self.sense * self._undisturbed(axis_point)["w"])
 
-    def end_weights(self, axis_point: np.ndarray, window: float) -> np.ndarray:
-        """Weights of the cells at the two ends of the core inside the grid, (nx, ny, nz): the
+    def end_weights(self, axis_point: np.ndarray, window: float,
+                    ends: tuple[str, ...] = ("low", "high")) -> np.ndarray:
+        """Weights of the cells at the ends of the core inside the grid, (nx, ny, nz): the
         cell-average vorticity omega(r) of the undisturbed core times the radial window
         cos^2(pi r / (2 window)) (zero beyond r = window), kept only where the axial
-        coordinate s = (x - axis_point) . a lies within two cells of the smallest or the
-        largest s that the core reaches in the grid, i.e. where the axis leaves the grid. Each
-        end carries half of the total weight, so that two ends seeing different velocities count
-        alike even if the grid cuts them unequally."""
+        coordinate s = (x - axis_point) . a lies within two cells of the smallest ("low") or
+        the largest ("high") s that the core reaches in the grid, i.e. where the axis leaves
+        the grid, for the ends named. Each end named carries an equal share of the total
+        weight, so that two ends seeing different velocities count alike even if the grid cuts
+        them unequally."""
         und = self._undisturbed(axis_point)
-        key = ("end_weights", float(window))
+        key = ("end_weights", float(window), tuple(ends))
         if key not in und:  # cached with the undisturbed fields of this axis point
             pts = self.centres
             _, r = radial_frame(pts, axis_point, self.axis)
@@ -229,14 +231,18 @@ class ReferenceVortex:
                 raise ValueError("PerturbationSolver.end_weights: the core window "
                                  f"({window:.3g} R) around the axis through "
                                  f"{np.round(axis_point, 4).tolist()} holds no cell of the grid")
+            if not ends or not set(ends) <= {"low", "high"}:
+                raise ValueError(f"PerturbationSolver.end_weights: ends={ends!r} must name "
+                                 "'low' and/or 'high'")
             weights = np.abs(und["w"]) * win
             s_lo, s_hi = float(s[core].min()), float(s[core].max())
             out = np.zeros(self.grid.shape)
             reach = 2.0 * self.grid.h
-            for end in (s <= s_lo + reach, s >= s_hi - reach):
-                w_end = np.where(end, weights, 0.0)
+            masks = {"low": s <= s_lo + reach, "high": s >= s_hi - reach}
+            for end in ends:
+                w_end = np.where(masks[end], weights, 0.0)
                 out += w_end / float(w_end.sum())
-            und[key] = 0.5 * out
+            und[key] = out / len(ends)
         return und[key]
 
     def v0(self, axis_point: np.ndarray) -> np.ndarray:

@@ -215,6 +215,35 @@ def test_reference_velocity_is_the_external_velocity_where_the_vortex_leaves_the
     assert np.all(comp.reference_velocity(u_grid) == 0.0)
 
 
+def test_upstream_reference_moves_with_the_flow_where_the_stream_brings_the_vortex_in():
+    """reference_motion = 'upstream' (the default): with the free stream along -axis (mu =
+    0.05, axis +x) the vortex enters V's grid at its high-x end, and only that end's external
+    velocity moves the reference; the downstream end, which in a coupled run sits in the
+    rotor's wake, does not drag the whole infinite vortex (docs/vortex.md, "Reference motion":
+    with 'ends' the level-0 vortex at mu = 0.3 drifted 0.011 R a revolution along its whole
+    length). A uniform field is still returned exactly (Galilean invariance)."""
+    comp = _cross_flow_component([0.003, 0.012, -0.016], reference_motion="upstream")
+    assert comp.reference_ends() == ("high",)
+    u_grid = comp._external_on_grid()
+    np.testing.assert_allclose(comp.reference_velocity(u_grid), [0.0, 0.012, -0.016],
+                               rtol=1e-14)
+    x = comp.grid.centres()[0]
+    field = np.zeros((3, *comp.grid.shape))
+    field[2] = np.where(x > 2.0, 0.05, 0.0)    # upstream end only: all of it
+    np.testing.assert_allclose(comp.reference_velocity(field), [0.0, 0.0, 0.05], rtol=1e-14)
+    field[2] = np.where(x < -2.0, 0.05, 0.0)   # downstream end only: none of it
+    assert np.all(comp.reference_velocity(field) == 0.0)
+    # no stream, or a stream across the axis: neither end is upstream, both count
+    comp.config.mu = 0.0
+    assert comp.reference_ends() == ("low", "high")
+    comp.config.mu = 0.05
+    comp.axis = np.array([0.6, 0.8, 0.0])       # 53 deg from the stream
+    assert comp.reference_ends() == ("low", "high")
+    comp.axis = np.array([-1.0, 0.0, 0.0])      # the stream along +axis: the low-s end
+    assert comp.reference_ends() == ("low",)
+    assert VortexConfig().reference_motion == "upstream"
+
+
 def test_vortex_leaving_the_grid_is_an_error_naming_the_position():
     # the core window must stay inside V's grid cross-section, where delta and the centroid
     # live: u_z = 0.05 takes the axis to z = 1.5 at t = 30, still 0.9 R = 2 r_c (the window)
