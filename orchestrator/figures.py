@@ -252,9 +252,7 @@ def transverse_figure(path: Path, root: Path, rows: list[dict],
     plt = _plt()
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     for r in cases:
-        base = _row_root(root, r)
-        d = base / r["name"]
-        d = d if d.is_dir() else base / f"{r['name']}-{r['key']}"
+        d = _case_folder(root, r)
         if not (d / "history.csv").is_file():
             continue
         h = read_history(d / "history.csv")
