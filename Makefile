@@ -27,7 +27,7 @@ demo: $(STAMP) fmus
 
 test: $(STAMP) fmus
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 paper: $(STAMP) fmus
 	set -e; for f in $(PAPER_SWEEPS); do \
