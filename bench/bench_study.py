@@ -113,6 +113,14 @@ def two_worker_speedup(run: str, revs: float, warmup: float) -> dict:
 
     def launch(k, threads):
         env = dict(os.environ)
+        if threads == 1:
+            # what a sweep worker gets: Dask's nanny starts its worker processes with this
+            # environment (OPENBLAS/OMP/MKL_NUM_THREADS=1). Without it OpenBLAS keeps its own
+            # thread pool, which the policy does not govern: a "one-thread" level-2 case on the
+            # default grid spent 27 % of its CPU on the BLAS thread (CoarseBoundary.fill's
+            # interpolation products, docs/performance.md), and two such processes no longer
+            # measured what two sweep workers do.
+            env.update({name: str(value) for name, value in _sweep_worker_environ().items()})
         env["ENCOUNTER_THREADS"] = str(threads)
         load = os.getloadavg()[0]
         procs = [subprocess.Popen(worker_cmd(run, revs, warmup), stdout=subprocess.PIPE,
@@ -132,6 +140,14 @@ def two_worker_speedup(run: str, revs: float, warmup: float) -> dict:
     return {"cores": _CORES, "lone_threads": lone, "one_single_thread": one,
             "two_single_thread": two,
             "speedup": 2.0 * one["s_per_rev"] / float(np.mean([r["s_per_rev"] for r in two]))}
+
+
+def _sweep_worker_environ() -> dict:
+    """The environment Dask's nanny gives a sweep's worker processes before they start."""
+    import dask
+    import distributed  # noqa: F401  (registers the distributed.* configuration)
+
+    return dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
 
 
 def machine_busy_s() -> float | None:
