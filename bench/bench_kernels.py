@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -46,14 +47,18 @@ def _default_shape(config_cls) -> tuple[int, int, int]:
 
 def measured_grids() -> dict[str, tuple[int, int, int]]:
     """The grids measured: the components' defaults (read from their configs, so the rows
-    follow the defaults), the paper study's (scenarios/fig3.toml: W at 0.2 R and V at 0.3 R in
-    the 6 R box), the 2026-12-14 defaults the issue's figures were measured on (W 45 x 32 x 35,
-    V 70 x 22 x 24) and 64^3."""
+    follow the defaults), the paper study's (read from scenarios/fig4.toml, whose boxes give W
+    at 0.2 R and V at 0.3 R in the 6 R box), the 2026-12-14 defaults the issue's figures were
+    measured on (W 45 x 32 x 35, V 70 x 22 x 24) and 64^3."""
     from components.vortex.component import VortexConfig
     from components.wake.component import WakeConfig
+    from orchestrator.runfile import load_run_config
 
+    paper = load_run_config(Path(__file__).resolve().parents[1] / "scenarios" / "fig4.toml")
+    w, v = (paper.tables[k] for k in ("wake", "vortex"))
     return {"W default": _default_shape(WakeConfig), "V default": _default_shape(VortexConfig),
-            "W paper": (60, 24, 42), "V paper": (40, 16, 28),
+            "W paper": (w["grid_nx"], w["grid_ny"], w["grid_nz"]),
+            "V paper": (v["grid_nx"], v["grid_ny"], v["grid_nz"]),
             "W old": (45, 32, 35), "V old": (70, 22, 24), "64^3": (64, 64, 64)}
 
 
