@@ -111,6 +111,15 @@ def cell_average_profile(grid, axis_point, axis, f, nq: int = 4,
     thin: a grid axis parallel to the vortex axis; the result then has one cell along it."""
     off, wts = gauss_offsets(grid.h, nq)
     ax = _centre_axes(grid, thin)
+    if thin is not None and np.abs(axis[thin]) == 1.0:
+        # r is the distance in the plane of the other two axes: one evaluation of f over the
+        # plane's Gauss points (V's free step asks for a new axis point every sub-step)
+        p, q = (d for d in range(3) if d != thin)
+        xp = (ax[p][:, None] + off).ravel() - axis_point[p]
+        xq = (ax[q][:, None] + off).ravel() - axis_point[q]
+        fr = f(np.sqrt(xp[:, None] ** 2 + xq[None, :] ** 2))
+        fr = fr.reshape(ax[p].size, nq, ax[q].size, nq)
+        return np.expand_dims(np.einsum("iajb,a,b->ij", fr, wts, wts, optimize=True), thin)
     # Gauss points of every cell along each axis, (n_d, nq); the y-z points are vectorised and
     # the x offsets looped, to keep the temporaries at nq^2 times the grid
     yq, zq = (ax[1][:, None] + off).ravel(), (ax[2][:, None] + off).ravel()
@@ -133,6 +142,16 @@ def face_difference_profile(grid, axis_point, axis, f, d: int, nq: int = 4,
         return np.zeros([a.size for a in ax])
     off, wts = gauss_offsets(grid.h, nq)
     ax[d] = grid.origin[d] + grid.h * np.arange(grid.shape[d] + 1)
+    if thin is not None and np.abs(axis[thin]) == 1.0:
+        # as in cell_average_profile: f varies only in the plane normal to the axis, so the
+        # face average is the nq-point line average along the plane's other axis
+        o = 3 - d - thin
+        xd = ax[d] - axis_point[d]
+        xo = (ax[o][:, None] + off).ravel() - axis_point[o]
+        fr = f(np.sqrt(xd[:, None] ** 2 + xo[None, :] ** 2)).reshape(xd.size, ax[o].size, nq)
+        face = fr @ wts
+        face = np.expand_dims(face if d < o else face.T, thin)
+        return np.diff(face, axis=d) / grid.h
     others = [k for k in range(3) if k != d]
     face = np.zeros([a.size for a in ax])
     for a, wa in zip(off, wts):

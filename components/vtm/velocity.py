@@ -284,18 +284,18 @@ class CoarseBoundary:
         self.nc = -(-self.n // 2)
         self.vorticity, self.real = vorticity, np.dtype(real)
         p = self.POINTS
-        self.k_lo, self.k_hi, self.matrices = [], [], []
+        # per axis and fine box node: the first of its p coarse nodes (in the coarse result,
+        # which starts k_lo cells before the grid) and their weights, (box + 2,), (box + 2, p)
+        self.k_lo, self.k_hi, self.firsts, self.weights = [], [], [], []
         for a in range(3):
             # fine box node b is fine cell b - first, at coarse coordinate (g + 0.5) / 2 - 0.5
             u = [(b - first[a] + 0.5) / 2.0 - 0.5 for b in range(box[a] + 2)]
-            firsts = [lagrange_weights(x, p)[0] for x in u]
-            self.k_lo.append(max(0, -min(firsts)))
-            self.k_hi.append(max(0, max(firsts) + p - 1 - (int(self.nc[a]) - 1)))
-            m = np.zeros((box[a] + 2, int(self.nc[a]) + self.k_lo[a] + self.k_hi[a]))
-            for r, x in enumerate(u):
-                f, w = lagrange_weights(x, p)
-                m[r, f + self.k_lo[a]:f + self.k_lo[a] + p] = w
-            self.matrices.append(m.astype(self.real))
+            stencils = [lagrange_weights(x, p) for x in u]
+            firsts = np.array([f for f, _ in stencils], dtype=np.int64)
+            self.k_lo.append(max(0, -int(firsts.min())))
+            self.k_hi.append(max(0, int(firsts.max()) + p - 1 - (int(self.nc[a]) - 1)))
+            self.firsts.append(firsts + self.k_lo[a])
+            self.weights.append(np.array([w for _, w in stencils]).astype(self.real))
         self.fft_shape = tuple(int(sfft.next_fast_len(
             2 * (int(self.nc[a]) + max(self.k_lo[a], self.k_hi[a])) - 1, real=True))
             for a in range(3))
@@ -329,14 +329,54 @@ class CoarseBoundary:
         spec = sfft.ifft(spec, axis=1, workers=w, overwrite_x=True)[:, :ex]
         spec = sfft.ifft(spec, axis=2, workers=w, overwrite_x=True)[:, :, :ey]
         psi = sfft.irfft(spec, n=lz, axis=3, workers=w)[..., :ez]
-        mx, my, mz = self.matrices
-        for a, (mb, mc) in enumerate(((my, mz), (mx, mz), (mx, my))):
-            ma = self.matrices[a]
-            for row in (0, ma.shape[0] - 1):
-                plane = np.tensordot(psi, ma[row], axes=([a + 1], [0]))   # (3, nb, nc)
-                idx = [slice(None)] * 4
-                idx[a + 1] = row
-                psi_box[tuple(idx)] = mb @ plane @ mc.T
+        self.interpolate_faces(psi, psi_box)
+
+    def interpolate_faces(self, psi: np.ndarray, psi_box: np.ndarray) -> None:
+        """Write on the six boundary planes of psi_box the tensor cubic interpolation of the
+        coarse solution psi (3, ex, ey, ez: coarse cells -k_lo .. nc - 1 + k_hi of each axis)."""
+        # the tensor interpolation of the six faces, separably in a numba kernel: as products of
+        # interpolation matrices OpenBLAS split these small products over a thread pool of its
+        # own, outside the thread policy, whose threads spun while they waited
+        # (docs/performance.md)
+        f, w = self.firsts, self.weights
+        for a in range(3):
+            b, c = (d for d in range(3) if d != a)
+            src = np.moveaxis(psi, a + 1, 1)
+            dst = np.moveaxis(psi_box, a + 1, 1)
+            for row in (0, f[a].size - 1):
+                _interpolate_face(src, int(f[a][row]), w[a][row], f[b], w[b], f[c], w[c],
+                                  dst[:, row])
+
+
+@numba.njit(cache=True)
+def _interpolate_face(psi, first_a, w_a, first_b, w_b, first_c, w_c, out):
+    """out[:, i, j] = sum_pqr w_a[p] w_b[i, q] w_c[j, r] psi[:, first_a + p, first_b[i] + q,
+    first_c[j] + r]: one face of the box from psi (3, na, nb, nc; the face's normal axis first),
+    contracted one axis at a time."""
+    p = w_a.size
+    nb, nc = psi.shape[2], psi.shape[3]
+    mb, mc = first_b.size, first_c.size
+    line = np.empty((nb, nc))
+    half = np.empty((mb, nc))
+    for comp in range(3):
+        for jb in range(nb):
+            for jc in range(nc):
+                acc = 0.0
+                for q in range(p):
+                    acc += w_a[q] * psi[comp, first_a + q, jb, jc]
+                line[jb, jc] = acc
+        for ib in range(mb):
+            for jc in range(nc):
+                acc = 0.0
+                for q in range(p):
+                    acc += w_b[ib, q] * line[first_b[ib] + q, jc]
+                half[ib, jc] = acc
+        for ib in range(mb):
+            for ic in range(mc):
+                acc = 0.0
+                for q in range(p):
+                    acc += w_c[ic, q] * half[ib, first_c[ic] + q]
+                out[comp, ib, ic] = acc
 
 
 @numba.njit(cache=True)

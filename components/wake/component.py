@@ -266,6 +266,7 @@ class WakeComponent(Component):
         self._vel_w: np.ndarray | None = None
         self._vel_out: np.ndarray | None = None
         self._bound_box = None
+        self._bound_whole: FreeSpaceVelocity | None = None
         self._x1_prev: np.ndarray | None = None
         self.diagnostics: dict[str, float] = {}
         self._reset_diagnostics()
@@ -416,19 +417,21 @@ class WakeComponent(Component):
                                      f"{arr[bad]!r} is not finite at t={t:.6g}")
 
     def _bound_velocity_at(self, bound: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """v(bound) (fourth-order solve) interpolated at points inside the grid. The free-space
-        convolution (velocity_method "hockney") depends only on the source cells, so it is made
-        on an aligned sub-grid around the disc (about a fifth of the default grid's cells) when
-        the bound vortex lies in it and the points are a cell inside it (the same values as the
-        whole grid's solve to round-off); otherwise, and always with the Dirichlet solve, on the
-        whole grid."""
+        """The free-space velocity of the bound vortex (fourth-order curl) interpolated at points
+        inside the grid: the Hockney convolution, which depends only on the source cells, on an
+        aligned sub-grid around the disc (6 % of the paper grid's cells) when the bound vortex
+        lies in it and the points are a cell inside it; otherwise on the whole grid.
+
+        With W's Dirichlet solve this is not the part of the grid field that the bound vortex
+        contributes (the Dirichlet solve's boundary values come from a coarsened grid), and it
+        should not be: the probes then get v_dir(omega + bound) - v_free(bound), whose error
+        against the exact free-space v(omega) is the Dirichlet solve's error of the closed total
+        field, smaller than that of the open free field alone that subtracting v_dir(bound)
+        leaves (paper grid, mu = 0.05, 4 revolutions: max 0.004 against 0.012 of the mean
+        inflow; tests/wake/test_bound.py), at 2 ms against 16 ms a step
+        (docs/performance.md)."""
         if points.shape[0] == 0:
             return np.zeros((0, 3))
-        # the sub-grid's values equal the whole grid's only for the convolution (Hockney): a
-        # Dirichlet solve's boundary values come from a coarsened grid, so on a sub-grid they
-        # differ by 3e-3 of the mean inflow at the probes (measured, test_bound.py)
-        if self.config.velocity_method != "hockney":
-            return interpolate(self.solver.induced_accurate(bound), self.grid, points)
         if self._bound_box is None:
             g = self.grid
             half = (DISC_RADIUS + 4 * g.h, DISC_RADIUS + 4 * g.h, 0.3 + 4 * g.h)
@@ -449,7 +452,12 @@ class WakeComponent(Component):
         pts_in = bool(np.all((points > sub.lower + margin) & (points < sub.upper - margin)))
         if in_box and pts_in:
             return interpolate(fsv.velocity(bound[(slice(None), *sl)]), sub, points)
-        return interpolate(self.solver.induced_accurate(bound), self.grid, points)
+        if self.config.velocity_method == "hockney":
+            return interpolate(self.solver.induced_accurate(bound), self.grid, points)
+        if self._bound_whole is None:
+            self._bound_whole = FreeSpaceVelocity(self.grid,
+                                                  precision=self.config.velocity_precision)
+        return interpolate(self._bound_whole.velocity(bound), self.grid, points)
 
     def _other_bound_at(self, probes: np.ndarray) -> np.ndarray:
         """At each blade's probes (P, 3), the velocity of the other blades' bound vortices

@@ -11,6 +11,7 @@ from components.vtm.biot_savart import filament_velocity, velocity_at
 from components.vtm.deposition import BladeSource
 from components.vtm.grid import Grid
 from components.vtm.transport import VorticityTransport
+from components.vtm.velocity import FreeSpaceVelocity
 from components.wake import WakeComponent, WakeConfig
 from scenarios.hover_wake import central_divergence, hover_config, run_hover
 
@@ -95,32 +96,46 @@ def _drive(comp, n_steps, gamma, steps_per_rev=36, n_blades=2, r=None):
 
 def test_probes_see_the_free_wake_and_the_other_blades_bound_vortex_only():
     # Two blades, 6 stations, 12 steps of 10 degrees, h = 0.1, A's probes half a step ahead of
-    # the blades (t + 1.5 dt). Expected (components/vtm/deposition.py): v_probe = v(omega_free)
-    # at the probes + the other blade's bound vortex (filament_velocity), not the blade's own
-    # grid-smoothed bound vortex; that one is what the grid field adds at the probes besides
-    # the other blade's (measured here up to 5 times the mean inflow, still small after 12
-    # steps; up to 0.21 of it in the developed h = 0.1 hover wake, docs/wake.md "Bound vortex").
+    # the blades (t + 1.5 dt). Expected (components/vtm/deposition.py): v_probe = the free-space
+    # velocity of omega_free at the probes + the other blade's bound vortex (filament_velocity),
+    # not the blade's own grid-smoothed bound vortex; that one is what the grid field adds at
+    # the probes besides the other blade's (measured here up to 5 times the mean inflow, still
+    # small after 12 steps; up to 0.21 of it in the developed h = 0.1 hover wake, docs/wake.md
+    # "Bound vortex"). The exact free-space velocity is the Hockney convolution (float64,
+    # whole grid). W's field is the Dirichlet solve of omega + bound, from which W removes the
+    # bound vortex's free-space velocity: by linearity v_probe differs from the expected value
+    # by the Dirichlet solve's own error of the total field at the probes, which is the bound
+    # (plus the float32 transforms' ~1e-7 relative rounding).
     r = np.linspace(0.2, 1.0, 7)
     cfg = WakeConfig(n_blades=2, n_stations=6, grid_x0=-1.6, grid_y0=-1.6, grid_z0=-1.2,
                      grid_h=0.1, grid_nx=32, grid_ny=32, grid_nz=16, lattice_origin_x=-1.5,
                      lattice_origin_y=-1.5, lattice_origin_z=-1.0, lattice_spacing=0.5,
                      lattice_nx=7, lattice_ny=7, lattice_nz=4)
+    assert cfg.velocity_method == "dirichlet"
     comp = WakeComponent(cfg)
     comp.initialize(0.0)
     _drive(comp, 12, 0.03, n_blades=2, r=r)
     probes = comp.inputs["probe_x"].reshape(-1, 3)
-    v_free = comp.solver.induced_accurate(comp.omega)
+    exact = FreeSpaceVelocity(comp.grid, precision="float64", method="hockney")
+    dirichlet = FreeSpaceVelocity(comp.grid, precision="float64", method="dirichlet")
+    omega = comp.omega.astype(np.float64)
+    total = omega + comp.bound_vorticity()
     x1 = rigid_blade_points(12 * 2 * np.pi / 36, r, 2)
     other = np.concatenate([
         filament_velocity(x1[1, :-1], x1[1, 1:], np.full(6, 0.03), probes[:6], 0.1, 0.05),
         filament_velocity(x1[0, :-1], x1[0, 1:], np.full(6, 0.03), probes[6:], 0.1, 0.05)])
-    expect = velocity_at(v_free, comp.omega, comp.grid, probes) + other
+    expect = velocity_at(exact.velocity(omega), omega, comp.grid, probes) + other
+    solve_error = np.abs(velocity_at(dirichlet.velocities(total, (4,))[0] - exact.velocity(total),
+                                     total, comp.grid, probes))
     got = comp.outputs["v_probe"].reshape(-1, 3)
     scale = np.abs(got[:, 2]).mean()
-    # float32 transforms: ~1e-7 relative of the fields
-    assert np.abs(got - expect).max() < 1e-5 * scale
-    total = velocity_at(comp.velocity_field, comp.omega, comp.grid, probes)
-    own = np.abs(total - expect).max() / scale
+    err = np.abs(got - expect)
+    print(f"v_probe against the exact free-space value: max {err.max() / scale:.2e} of the mean "
+          f"inflow; the Dirichlet solve's error of the total field there "
+          f"{solve_error.max() / scale:.2e}")
+    assert np.all(err <= solve_error + 1e-5 * scale)
+    grid_total = velocity_at(comp.velocity_field, comp.omega, comp.grid, probes)
+    own = np.abs(grid_total - expect).max() / scale
     print(f"own grid-smoothed bound vortex at the probes: up to {own:.3f} of the mean inflow")
     assert own > 0.05
 

@@ -409,6 +409,35 @@ def test_dirichlet_solve_satisfies_mehrstellen_equations(kind, order):
     assert np.linalg.norm(psi - hock) < 0.3 * np.linalg.norm(hock)
 
 
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_coarse_boundary_faces_reproduce_a_tricubic_exactly(precision):
+    # The boundary values of the Dirichlet solve are the coarse solution interpolated to the
+    # fine box nodes by 4-point Lagrange interpolation along each axis: exact for a polynomial
+    # of degree 3 in each coarse coordinate. Coarse result index k is coarse cell k - k_lo, and
+    # fine box node b of axis a sits at coarse coordinate (b - box_first + 0.5) / 2 - 0.5
+    # (CoarseBoundary). An odd grid (padded coarse cells) and unequal axes catch a wrong axis.
+    grid = Grid((0.1, -0.2, 0.3), 0.1, (9, 12, 8))
+    solver = FreeSpaceVelocity(grid, method="dirichlet", precision=precision)
+    cb = solver._coarse
+    coarse = [np.arange(cb._ext[a]) - cb.k_lo[a] for a in range(3)]
+    fine = [(np.arange(solver._psi_box.shape[a + 1]) - solver.box_first[a] + 0.5) / 2 - 0.5
+            for a in range(3)]
+
+    def poly(x, y, z, c):
+        return ((1 + c) * x ** 3 - 0.5 * x * y ** 2 + 0.25 * y ** 3 * z - z ** 2 * x
+                + 2.0 * x * y * z + 3.0 - c * z ** 3)
+
+    psi = np.stack([poly(*np.meshgrid(*coarse, indexing="ij"), c) for c in range(3)])
+    box = np.zeros_like(solver._psi_box)
+    cb.interpolate_faces(psi.astype(box.dtype), box)
+    expect = np.stack([poly(*np.meshgrid(*fine, indexing="ij"), c) for c in range(3)])
+    shell = np.ones(box.shape[1:], bool)
+    shell[1:-1, 1:-1, 1:-1] = False
+    err = np.abs(box[:, shell] - expect[:, shell]).max() / np.abs(expect[:, shell]).max()
+    assert err < (1e-6 if precision == "float32" else 1e-13), err
+    assert not np.any(box[:, ~shell])
+
+
 def test_dirichlet_velocities_of_two_orders_from_one_psi():
     # VorticitySolver.induced_pair: the Dirichlet box of the fourth-order curl holds the
     # second-order curl's halo too, so both come from one psi. Expected: the fourth-order one
