@@ -63,6 +63,19 @@ def _set_cache_dir(path: Path) -> None:
         config.CACHE_DIR = str(path)
 
 
+def _inside_bundle(py_file, name: str) -> Path | None:
+    """The folder of ``py_file`` relative to the nearest enclosing folder called ``name`` (the
+    bundle), or None if no folder of its path has that name."""
+    try:
+        folder = Path(py_file).resolve().parent
+    except OSError:
+        return None
+    for top in (folder, *folder.parents):
+        if top.name == name:
+            return folder.relative_to(top)
+    return None
+
+
 def _install_bundle_locator(bundle_dir: Path, root: Path) -> None:
     from numba.core import caching
 
@@ -72,18 +85,22 @@ def _install_bundle_locator(bundle_dir: Path, root: Path) -> None:
     name = bundle_dir.name
 
     class BundleCacheLocator(base):
-        """Cache of a kernel of the bundle ``name``: ``root/name/<folder inside the bundle>``."""
+        """Cache of a kernel of the bundle ``name``: ``root/name/<folder inside the bundle>``.
+
+        A kernel belongs to the bundle when a folder of its path is called ``name``, whichever
+        extraction it is in: FMUs built from the same code share the bundle's package, imported
+        from the first FMU's folder, but each later FMU's not yet imported modules come from its
+        own folder (fmus.bundle's preamble). Matching only the first folder sent the Wake's and
+        the Vortex's kernels (imported after the Rotor's) to numba's default cache beside their
+        temporary sources, so they were compiled again in every process."""
 
         def __init__(self, py_func, py_file):
             super().__init__(py_func, py_file)
-            inside = Path(py_file).resolve().parent.relative_to(bundle_dir)
-            self._cache_path = str(root / name / inside)
+            self._cache_path = str(root / name / _inside_bundle(py_file, name))
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            try:
-                Path(py_file).resolve().relative_to(bundle_dir)
-            except (ValueError, OSError):
+            if _inside_bundle(py_file, name) is None:
                 return None
             # skip UserProvidedCacheLocator's test of config.CACHE_DIR: ours is self-contained
             return super(base, cls).from_function(py_func, py_file)

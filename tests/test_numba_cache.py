@@ -69,3 +69,59 @@ def test_kernels_cache_outside_an_unwritable_checkout():
             if path.is_dir():
                 path.chmod(0o755)
         shutil.rmtree(work, ignore_errors=True)
+
+
+BUNDLED_SCRIPT = """
+import importlib, sys
+from pathlib import Path
+from components import numba_cache
+first, this = Path(sys.argv[1]), Path(sys.argv[2])
+# the bundle's package is imported from the first FMU's folder (configure runs there) ...
+sys.path.insert(0, str(first.parent))
+bundle = importlib.import_module(first.name)
+numba_cache.configure(first.name + ".components", first / "components")
+# ... and this FMU's not yet imported modules come from its own extraction (fmus.bundle)
+bundle.__path__.insert(0, str(this))
+mod = importlib.import_module(first.name + ".pkg.kernel")
+assert Path(mod.__file__).parents[1] == this, mod.__file__
+print(mod.twice(1.5), len(mod.twice.stats.cache_hits))
+"""
+
+KERNEL = """
+import numba
+
+
+@numba.njit(cache=True)
+def twice(x):
+    return 2.0 * x
+"""
+
+
+def test_a_later_fmus_kernels_cache_by_bundle_not_by_extraction(tmp_path):
+    # FMUs built from the same code share one bundle name; each importer extracts each FMU to a
+    # new temporary folder. A kernel module of the bundle imported from the second FMU's folder
+    # must cache under <cache>/<bundle>/<folder inside the bundle>, not beside its temporary
+    # source, so that the next process (a third extraction) loads it instead of compiling it.
+    name = "vortex_encounter_0123456789ab"
+    folders = []
+    for k in range(3):
+        bundle = tmp_path / f"extraction{k}" / name
+        (bundle / "components").mkdir(parents=True)
+        (bundle / "pkg").mkdir()
+        (bundle / "__init__.py").write_text("")
+        (bundle / "pkg" / "__init__.py").write_text("")
+        (bundle / "pkg" / "kernel.py").write_text(KERNEL)
+        folders.append(bundle)
+    cache = tmp_path / "cache"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache),
+               PYTHONPATH=str(Path(components.__file__).parents[1]))
+    outs = []
+    for this in folders[1:]:
+        run = subprocess.run([sys.executable, "-c", BUNDLED_SCRIPT, str(folders[0]), str(this)],
+                             env=env, capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0, run.stderr[-2000:]
+        outs.append(run.stdout.split())
+    assert outs[0] == ["3.0", "0"]          # compiled in the first process ...
+    assert outs[1] == ["3.0", "1"]          # ... loaded from the cache in the next
+    assert list((cache / name / "pkg").glob("kernel.twice-*.nbi"))
+    assert not [p for f in folders for p in f.glob("pkg/__pycache__/*.nb*")]
