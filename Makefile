@@ -31,7 +31,8 @@ test: $(STAMP) fmus
 
 paper: $(STAMP) fmus
 	set -e; for f in $(PAPER_SWEEPS); do \
-	  $(VENV)/bin/encounter sweep scenarios/$$f.toml --workers 2 --out $(PAPER)/$$f; \
+	  $(VENV)/bin/encounter sweep scenarios/$$f.toml --workers 2 --out $(PAPER)/$$f \
+	    --trims $(PAPER)/trims; \
 	done
 	$(VENV)/bin/encounter plot $(addprefix $(PAPER)/,$(PAPER_REPORT)) --out $(PAPER)
 

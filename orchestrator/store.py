@@ -15,6 +15,7 @@ Layout of a sweep folder::
     <name>-<key>/case.json       resolved configuration, trim, summary row (done cases)
     <name>-<key>/history.csv     time history (done cases)
     .progress/<key>.json         revolutions done of a running case
+    trims/<trim key>.pkl         trimmed states (TrimStore; ``--trims`` puts them elsewhere)
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import pickle
 import shutil
 import tempfile
 from pathlib import Path
@@ -122,3 +124,43 @@ class CaseStore:
                     p.unlink()
         shutil.rmtree(self.root / ".progress", ignore_errors=True)
         return gone
+
+
+class TrimStore:
+    """Trimmed states of trim systems by trim key (``<folder>/<trim key>.pkl``).
+
+    The trim key hashes the code version, mu, the time and trim settings and every parameter
+    the trim system depends on (orchestrator/sweep.py), and a case resumed from a stored trim
+    gives bitwise the case trimmed in place (``test_resumed_trim_state_equals_fresh_trim``), so
+    a stored trim can serve any sweep that asks for the same key: a resumed sweep, or another
+    scenario with the same trims (``make paper``'s fig3 and fig4 share one folder). Files are
+    pickles written by this code for this code: read only folders you wrote yourself.
+    """
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+
+    def path(self, key: str) -> Path:
+        return self.folder / f"{key}.pkl"
+
+    def load(self, key: str):
+        """(trimmed, note): the stored ``protocol.Trimmed`` or None, and why not (None if there
+        is simply no file). An unreadable or mislabelled file is ignored, not deleted: the
+        trim runs again and its result replaces the file."""
+        p = self.path(key)
+        try:
+            doc = pickle.loads(p.read_bytes())
+        except FileNotFoundError:
+            return None, None
+        except Exception as exc:  # noqa: BLE001 - any damage means: trim again
+            return None, f"stored trim {p} unreadable ({type(exc).__name__}: {exc}); trimmed again"
+        if not isinstance(doc, dict) or doc.get("key") != key or "trimmed" not in doc:
+            return None, f"stored trim {p} is not the trim of key {key}; trimmed again"
+        return doc["trimmed"], None
+
+    def save(self, key: str, trimmed) -> Path:
+        p = self.path(key)
+        with atomic_path(p) as tmp:
+            tmp.write_bytes(pickle.dumps({"key": key, "trimmed": trimmed},
+                                         protocol=pickle.HIGHEST_PROTOCOL))
+        return p

@@ -61,7 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import UsageError
-from orchestrator.store import CaseStore, atomic_path, atomic_write_json, read_json
+from orchestrator.store import CaseStore, TrimStore, atomic_path, atomic_write_json, read_json
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 #: tables a [sweep] axis may name ("table.key")
@@ -267,7 +267,9 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
     for di, (combo, cfg) in enumerate(combos):
         for gi, g in enumerate(cfg.graphs):
             trim_g = g.trim_graph()
-            trim_conns = sorted(str(c) for c in trim_g.resolve())
+            resolved_trim = trim_g.resolve()
+            trim_conns = sorted(str(c) for c in resolved_trim)
+            fed = {(c.dst, c.dst_port) for c in resolved_trim}
             for mu in cfg.mu:
                 for sense in cfg.senses:
                     # every field, defaults included: a default that changes changes the key
@@ -288,8 +290,10 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                                                                        g.resolve()),
                                 "mu": mu, "sense": sense, "params": params, **common}
                     key = _hash(resolved)
+                    trim_params = {n: _trim_relevant(params[n], classes[g.nodes[n].kind], n,
+                                                     fed) for n in trim_g.nodes}
                     trim_key = _hash({"trim_connections": trim_conns, "mu": mu,
-                                      "params": {n: params[n] for n in trim_g.nodes}, **common})
+                                      "params": trim_params, **common})
                     name = case_dir_name(g.name, mu, sense)
                     if combo:
                         name += "_" + "_".join(_axis_label(k, v) for k, v in combo.items())
@@ -298,6 +302,18 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                                                resolved,
                                                {n: node.kind for n, node in g.nodes.items()}))
     return scen
+
+
+def _trim_relevant(params: dict, cls, node: str, fed: set) -> dict:
+    """A trim node's parameters without those that act only through an input the trim graph
+    leaves unconnected (``param(only_through=...)``): the wake's convect_by_external, with no
+    vortex during the trim, so that levels 0 and 1 share the trim of levels 2 and 3."""
+    from components.common.component import config_fields
+
+    fields = config_fields(cls.Config)
+    return {k: v for k, v in params.items()
+            if (port := fields[k].metadata.get("only_through") if k in fields else None) is None
+            or (node, port) in fed}
 
 
 def _variants(doc, axes: dict, where: str) -> list[dict]:
@@ -421,6 +437,7 @@ def run_group(payload: dict) -> list[dict]:
     from orchestrator.runfile import run_config_from_dict
 
     store = CaseStore(payload["root"])
+    trims = TrimStore(payload["trims"])
     stop_file = Path(payload["root"]) / ".stop"
     out = []
     trimmed = None
@@ -456,12 +473,16 @@ def run_group(payload: dict) -> list[dict]:
                  "level": spec["level"], "mu": spec["mu"], "sense": spec["sense"],
                  **{k: v for k, v in spec["axes"].items()}}
         t0 = time.perf_counter()
+        # where this case's trim comes from: an earlier case of the group ("shared"), the
+        # trim store ("stored", a resumed sweep or another scenario) or its own ("computed")
+        trim_note, case_trim = None, "shared"
+        if trimmed is None:
+            trimmed, trim_note = trims.load(spec["trim_key"])
+            case_trim = "computed" if trimmed is None else "stored"
         dt = 2 * np.pi / cfg.time.steps_per_rev
         t_start = trimmed.t if trimmed is not None else 0.0   # a resumed case starts there
         try:
             res = case.run(staging, trimmed=trimmed)
-            if trimmed is None:
-                trimmed = res.trimmed
             # the trimmed flapping itself (Fig. 2 plots it for a rotor trimmed with its cyclic
             # held), beside the responses relative to it
             row = {**res.summary, **ident, "status": "done",
@@ -497,10 +518,15 @@ def run_group(payload: dict) -> list[dict]:
         finally:
             if trimmed is None:   # a case that failed after its trim still shares it
                 trimmed = getattr(case, "trimmed", None)
+                if trimmed is not None:
+                    trims.save(spec["trim_key"], trimmed)
             for node in created:
                 node.terminate()
             clear_extracted()
         status["wall_s"] = time.perf_counter() - t0
+        status["trim_source"] = case_trim
+        if trim_note:
+            status["trim_note"] = trim_note
         status["fmu_log"] = [m[3] for m in log.messages if m[1] >= 2][-10:]
         store.commit(staging, spec["name"], spec["key"], status)
         pf = store.progress_file(spec["key"])
@@ -542,8 +568,10 @@ def _watch(node):
 
 # -- the sweep ------------------------------------------------------------------------------------
 
-def _payload(scen: Scenario, group: list[CaseSpec], root: Path) -> dict:
-    return {"root": str(root), "source": scen.source, "docs": scen.docs,
+def _payload(scen: Scenario, group: list[CaseSpec], root: Path,
+             trims: Path | None = None) -> dict:
+    return {"root": str(root), "trims": str(trims or root / "trims"),
+            "source": scen.source, "docs": scen.docs,
             "introduce": scen.extra.get("introduce") or {},
             "cases": [dataclasses.asdict(c) for c in group]}
 
@@ -625,8 +653,9 @@ def write_summaries(scen: Scenario, root: Path, rows: list[dict]) -> None:
     atomic_write_json(root / "summary.json", rows)
 
 
-def dry_run_lines(scen: Scenario, root: Path) -> list[str]:
+def dry_run_lines(scen: Scenario, root: Path, trims: Path | None = None) -> list[str]:
     store = CaseStore(root)
+    trim_store = TrimStore(trims or root / "trims")
     lines = []
     groups = trim_groups(scen.cases)
     gid = {c.key: i for i, g in enumerate(groups) for c in g}
@@ -638,8 +667,10 @@ def dry_run_lines(scen: Scenario, root: Path) -> list[str]:
             st = "incomplete (will run again)"
         lines.append(f"  {c.name:<44} key {c.key}  trim group {gid[c.key] + 1:<3} {st}")
     n_done = sum(store.is_done(c.name, c.key) for c in scen.cases)
+    n_stored = sum(trim_store.path(g[0].trim_key).exists() for g in groups)
     lines.append(f"{len(scen.cases)} cases in {len(groups)} trim groups: {n_done} done, "
-                 f"{len(scen.cases) - n_done} to run; output {root}")
+                 f"{len(scen.cases) - n_done} to run; output {root}; {n_stored} of the "
+                 f"{len(groups)} trims stored in {trim_store.folder}")
     return lines
 
 
@@ -676,9 +707,12 @@ def _progress_text(store: CaseStore, scen: Scenario) -> str:
 
 
 def run_sweep(scen: Scenario, root: Path, workers: int = 2, scheduler: str | None = None,
-              progress: bool = True, echo=print) -> tuple[list[dict], int | None]:
+              progress: bool = True, echo=print,
+              trims: Path | None = None) -> tuple[list[dict], int | None]:
     """Run every case not yet done; returns the rows and the signal that stopped it (or None).
-    ``workers = 0`` runs the groups one after another in this process (no Dask)."""
+    ``workers = 0`` runs the groups one after another in this process (no Dask). ``trims``: the
+    folder of stored trims (store.TrimStore; default ``root / "trims"``), read before a group
+    trims and written after."""
     root.mkdir(parents=True, exist_ok=True)
     store = CaseStore(root)
     store.clean_stale()
@@ -698,12 +732,12 @@ def run_sweep(scen: Scenario, root: Path, workers: int = 2, scheduler: str | Non
         try:
             if workers == 0:
                 for g in todo:
-                    for st in run_group(_payload(scen, g, root)):
+                    for st in run_group(_payload(scen, g, root, trims)):
                         _report(st, echo, bar)
                     if _STOP["signal"] is not None:
                         break
             else:
-                _run_dask(scen, todo, root, workers, scheduler, echo, bar)
+                _run_dask(scen, todo, root, workers, scheduler, echo, bar, trims)
         finally:
             stopped = _STOP["signal"]
             _STOP["signal"] = None
@@ -756,7 +790,7 @@ def _start_cluster(workers: int):
     return cluster, Client(cluster)
 
 
-def _run_dask(scen, todo, root, workers, scheduler, echo, bar) -> None:
+def _run_dask(scen, todo, root, workers, scheduler, echo, bar, trims=None) -> None:
     from dask.distributed import Client
 
     store = CaseStore(root)
@@ -771,7 +805,7 @@ def _run_dask(scen, todo, root, workers, scheduler, echo, bar) -> None:
     try:
         # the longest groups first, so that the last ones to finish are short
         order = sorted(todo, key=lambda g: -len(g))
-        futures = [client.submit(run_group, _payload(scen, g, root), pure=False,
+        futures = [client.submit(run_group, _payload(scen, g, root, trims), pure=False,
                                  key=f"group-{g[0].trim_key}-{os.getpid()}") for g in order]
         pending = set(futures)
         asked_stop = False
@@ -826,6 +860,10 @@ def register(subparsers) -> None:
     p.add_argument("--dry-run", action="store_true", help="list the cases and which are done")
     p.add_argument("--no-report", action="store_true", help="skip figures and REPORT.md")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--trims", metavar="DIR",
+                   help="folder of stored trims (default <out>/trims): a group whose trim is "
+                        "there starts from it; sweeps given the same folder share the trims "
+                        "they have in common (same code, mu, trim system and settings)")
     p.set_defaults(func=cli_sweep)
     q = subparsers.add_parser("plot", help="redraw the figures and REPORT.md of sweep folders",
                               description="Redraw the paper-style figures and REPORT.md from "
@@ -849,8 +887,9 @@ def cli_sweep(args) -> int:
     if not args.dry_run:
         check_out_dir(root)
     scen = load_scenario(args.scenario, args.mode)
+    trims = Path(args.trims) if args.trims else None
     if args.dry_run:
-        for line in dry_run_lines(scen, root):
+        for line in dry_run_lines(scen, root, trims):
             print(line)
         return 0
     t0 = time.perf_counter()
@@ -858,7 +897,8 @@ def cli_sweep(args) -> int:
         f"{'in process' if args.workers == 0 else args.scheduler or f'{args.workers} workers'}"
         f", output {root}")
     rows, stopped = run_sweep(scen, root, args.workers, args.scheduler,
-                              progress=not args.no_progress and verbosity() >= 1, echo=say)
+                              progress=not args.no_progress and verbosity() >= 1, echo=say,
+                              trims=trims)
     done = [r for r in rows if r.get("status") == "done"]
     if done:
         say(format_summary_table(done))

@@ -110,11 +110,11 @@ def test_case_keys_follow_the_resolved_configuration():
     same = [c for c in s.cases if c.axes["rotor.lock_number"] == 4.8]
     # 4.8 is the toy rotor's default, so those cases resolve to the configuration of `a`
     assert {c.key for c in same} == {c.key for c in a.cases}
-    # levels 0 and 1 share a trim (A + W with W convected by the vortex, no vortex during the
-    # trim), as do 2 and 3: per mu one group of each pair
+    # every level shares one trim per mu: the trim system is A + W, and W's
+    # convect_by_external (levels 0 and 1) acts only through v_ext, which no vortex feeds
+    # during the trim (param(only_through="v_ext"))
     groups = trim_groups(a.cases)
-    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1], [0, 1], [2, 3],
-                                                                  [2, 3]]
+    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1, 2, 3], [0, 1, 2, 3]]
 
 
 def test_the_bundled_scenarios_load():
@@ -172,6 +172,60 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     assert not list(out.glob(".tmp-*"))
     assert _summary(out / "summary.csv") == _summary(ref / "summary.csv")
     assert sorted(_status(out)) == ["done"] * 4
+
+
+def _rows_and_trims(doc: dict, out: Path, trims: Path | None = None):
+    rows, _ = run_sweep(scenario_from_dict(copy.deepcopy(doc)), out, workers=0, progress=False,
+                        echo=lambda *_: None, trims=trims)
+    docs = [json.loads(p.read_text()) for p in out.glob("*/status.json")]
+    status = {st.get("name") or st["summary"]["name"]: st for st in docs}
+    return ([{k: v for k, v in r.items() if k != "wall_s"} for r in rows],
+            {r["name"]: status[r["name"]].get("trim_source") for r in rows}, status)
+
+
+def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_again(tmp_path):
+    """Each group's trim is stored (<trims>/<trim key>.pkl) and a later group with the same key
+    starts from it: here level 0 from level 2's trims, the same trim system (the row equal to the
+    level-0 sweep that trimmed itself, bit for bit: a resumed trim is exact,
+    test_orch_masters.py::test_resumed_trim_state_equals_fresh_trim). A damaged file is not
+    trusted: that group trims again and the file is replaced."""
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2]
+    _rows_and_trims(doc, tmp_path / "level2")
+    trims = tmp_path / "level2" / "trims"
+    assert len(list(trims.glob("*.pkl"))) == 2            # one trim per mu
+    doc["cases"]["levels"] = [0]
+    ref, src_ref, _ = _rows_and_trims(doc, tmp_path / "alone")
+    assert set(src_ref.values()) == {"computed"}
+    rows, src, _ = _rows_and_trims(doc, tmp_path / "shared", trims)
+    assert set(src.values()) == {"stored"}
+    assert rows == ref
+    dry = main(["sweep", str(_write(tmp_path, doc)), "--out", str(tmp_path / "dry"),
+                "--trims", str(trims), "--dry-run"])
+    assert dry == 0
+    damaged = sorted(trims.glob("*.pkl"))[0]
+    damaged.write_bytes(b"not a pickle")
+    rows, src, status = _rows_and_trims(doc, tmp_path / "again", trims)
+    assert sorted(src.values()) == ["computed", "stored"]
+    notes = [st.get("trim_note", "") for st in status.values()]
+    assert any(str(damaged) in n and "unreadable" in n for n in notes), notes
+    assert rows == ref
+    from orchestrator.store import TrimStore
+
+    trimmed, note = TrimStore(trims).load(damaged.stem)
+    assert note is None and trimmed is not None            # replaced by the new trim
+
+
+def test_dry_run_counts_the_stored_trims(tmp_path, capsys):
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2]
+    scen = _write(tmp_path, doc)
+    out = tmp_path / "out"
+    assert main(["sweep", str(scen), "--out", str(out), "--dry-run"]) == 0
+    assert f"0 of the 2 trims stored in {out / 'trims'}" in capsys.readouterr().out
+    _rows_and_trims(doc, out)
+    assert main(["sweep", str(scen), "--out", str(out), "--dry-run"]) == 0
+    assert f"2 of the 2 trims stored in {out / 'trims'}" in capsys.readouterr().out
 
 
 def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_path):
