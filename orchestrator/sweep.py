@@ -775,15 +775,21 @@ def _start_cluster(workers: int):
     asks the running cases to stop after their current step. Dask's own logging is silenced
     below CRITICAL: a case's errors reach the summary as failure rows, and the heartbeats that
     race the shutdown would otherwise print tracebacks that are no error of the sweep."""
+    import dask
     from dask.distributed import Client, LocalCluster
 
     old = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNAL_EXIT}
     try:
         # one serial case per worker (components/common/threads.py): the workers' task threads
-        # are serial anyway, ENCOUNTER_THREADS=1 says so for everything else in the process
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.CRITICAL,
-                               env={"ENCOUNTER_THREADS": "1"})
+        # are serial anyway, ENCOUNTER_THREADS=1 says so for everything else in the process.
+        # No statistical profiler in the workers (the nannies pass this configuration on):
+        # sampling every thread's stack each 10 ms takes the GIL from a case that holds it
+        # through its numba kernels; a level-0 case on the paper grid ran 0.89 of the
+        # default's wall time without it (docs/performance.md, session 8)
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL,
+                                   env={"ENCOUNTER_THREADS": "1"})
     finally:
         for s, h in old.items():
             signal.signal(s, h)

@@ -174,6 +174,27 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
     assert sorted(_status(out)) == ["done"] * 4
 
 
+def test_sweep_workers_run_one_thread_and_no_statistical_profiler():
+    """The LocalCluster's workers: ENCOUNTER_THREADS=1 (one serial case each) and Dask's
+    profiler off, whose 10 ms stack sampling took the GIL from the cases (docs/performance.md,
+    session 8); the calling process's own Dask configuration is left as it was."""
+    import dask
+    import distributed  # noqa: F401 - loads the distributed.* configuration
+
+    from orchestrator.sweep import _start_cluster
+
+    before = dask.config.get("distributed.worker.profile.enabled")
+    cluster, client = _start_cluster(1)
+    try:
+        seen = client.run(lambda dask_worker: (os.environ.get("ENCOUNTER_THREADS"),
+                                               "profile" in dask_worker.periodic_callbacks))
+    finally:
+        client.close()
+        cluster.close()
+    assert list(seen.values()) == [("1", False)]
+    assert dask.config.get("distributed.worker.profile.enabled") == before
+
+
 def _rows_and_trims(doc: dict, out: Path, trims: Path | None = None):
     rows, _ = run_sweep(scenario_from_dict(copy.deepcopy(doc)), out, workers=0, progress=False,
                         echo=lambda *_: None, trims=trims)
