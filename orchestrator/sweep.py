@@ -267,9 +267,7 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
     for di, (combo, cfg) in enumerate(combos):
         for gi, g in enumerate(cfg.graphs):
             trim_g = g.trim_graph()
-            resolved_trim = trim_g.resolve()
-            trim_conns = sorted(str(c) for c in resolved_trim)
-            fed = {(c.dst, c.dst_port) for c in resolved_trim}
+            trim_conns = sorted(str(c) for c in trim_g.resolve())
             for mu in cfg.mu:
                 for sense in cfg.senses:
                     # every field, defaults included: a default that changes changes the key
@@ -290,10 +288,11 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                                                                        g.resolve()),
                                 "mu": mu, "sense": sense, "params": params, **common}
                     key = _hash(resolved)
-                    trim_params = {n: _trim_relevant(params[n], classes[g.nodes[n].kind], n,
-                                                     fed) for n in trim_g.nodes}
+                    # every trim-node parameter, even one that the trim does not use (W's
+                    # convect_by_external): an FMU's saved state carries its parameters, so a
+                    # trimmed state restores the parameters of the case that saved it
                     trim_key = _hash({"trim_connections": trim_conns, "mu": mu,
-                                      "params": trim_params, **common})
+                                      "params": {n: params[n] for n in trim_g.nodes}, **common})
                     name = case_dir_name(g.name, mu, sense)
                     if combo:
                         name += "_" + "_".join(_axis_label(k, v) for k, v in combo.items())
@@ -302,18 +301,6 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                                                resolved,
                                                {n: node.kind for n, node in g.nodes.items()}))
     return scen
-
-
-def _trim_relevant(params: dict, cls, node: str, fed: set) -> dict:
-    """A trim node's parameters without those that act only through an input the trim graph
-    leaves unconnected (``param(only_through=...)``): the wake's convect_by_external, with no
-    vortex during the trim, so that levels 0 and 1 share the trim of levels 2 and 3."""
-    from components.common.component import config_fields
-
-    fields = config_fields(cls.Config)
-    return {k: v for k, v in params.items()
-            if (port := fields[k].metadata.get("only_through") if k in fields else None) is None
-            or (node, port) in fed}
 
 
 def _variants(doc, axes: dict, where: str) -> list[dict]:

@@ -35,20 +35,15 @@ class ComponentError(RuntimeError):
 
 
 def param(default: Any, unit: str = "1", description: str = "", *, structural: bool = False,
-          choices: tuple | None = None, only_through: str | None = None) -> Any:
+          choices: tuple | None = None) -> Any:
     """Declare a configuration field with its unit and description.
 
     structural=True: the value fixes a port size (or other build-time layout) and is baked into
     the FMU at build time instead of being an FMI parameter.
     choices: allowed values for a str field (validated by ``Component.validate_config``).
-    only_through: the name of the input port through which alone the field acts: while that
-        input is zero the component computes the same bits whatever the field's value (so a
-        trim system that leaves the port unconnected does not depend on it; the sweep's trim
-        key, orchestrator/sweep.py).
     """
     return dataclasses.field(default=default, metadata={
-        "unit": unit, "description": description, "structural": structural, "choices": choices,
-        "only_through": only_through})
+        "unit": unit, "description": description, "structural": structural, "choices": choices})
 
 
 @dataclass(frozen=True)

@@ -99,8 +99,7 @@ class WakeConfig(ExchangeLatticeConfig):
                             "docs/wake.md, forward flight)", choices=STRETCHING)
     mu: float = param(0.0, "OmegaR", "advance ratio: free stream (-mu, 0, 0)")
     convect_by_external: bool = param(False, "", "add v_ext (from the lattice) to the "
-                                      "convecting velocity (levels 0 and 1)",
-                                      only_through="v_ext")
+                                      "convecting velocity (levels 0 and 1)")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
     project_interval: float = param(3.141592653589793, "1/Omega", "replace omega + bound by "
@@ -353,11 +352,7 @@ class WakeComponent(Component):
         if self._x1_prev is not None:
             gap = float(np.max(np.abs(x0 - self._x1_prev)))
             self.diagnostics["closure_gap"] = max(self.diagnostics["closure_gap"], gap)
-        # a zero v_ext (the trim, before V exists) is left out rather than added, so the step
-        # is bitwise that of convect_by_external=False whatever the signs of zeros: all four
-        # levels share one trim (the sweep's trim key)
-        v_ext = (self.external_velocity_field()
-                 if c.convect_by_external and self.inputs["v_ext"].any() else None)
+        v_ext = self.external_velocity_field() if c.convect_by_external else None
         hook = _BladeDeposit(self.source, x0, x1, gamma, dt)
         try:
             _, n_sub = self.solver.advance(self.omega, t, dt, uniform=(-c.mu, 0.0, 0.0),

@@ -110,11 +110,11 @@ def test_case_keys_follow_the_resolved_configuration():
     same = [c for c in s.cases if c.axes["rotor.lock_number"] == 4.8]
     # 4.8 is the toy rotor's default, so those cases resolve to the configuration of `a`
     assert {c.key for c in same} == {c.key for c in a.cases}
-    # every level shares one trim per mu: the trim system is A + W, and W's
-    # convect_by_external (levels 0 and 1) acts only through v_ext, which no vortex feeds
-    # during the trim (param(only_through="v_ext"))
+    # levels 0 and 1 share a trim (A + W with W convected by the vortex, no vortex during the
+    # trim), as do 2 and 3: per mu one group of each pair
     groups = trim_groups(a.cases)
-    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1, 2, 3], [0, 1, 2, 3]]
+    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1], [0, 1], [2, 3],
+                                                                  [2, 3]]
 
 
 def test_the_bundled_scenarios_load():
@@ -204,27 +204,33 @@ def _rows_and_trims(doc: dict, out: Path, trims: Path | None = None):
             {r["name"]: status[r["name"]].get("trim_source") for r in rows}, status)
 
 
-def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_again(tmp_path):
+@pytest.mark.parametrize("mode", ["inprocess", "fmi"])
+def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_again(
+        tmp_path, toy_fmu_dir, mode):
     """Each group's trim is stored (<trims>/<trim key>.pkl) and a later group with the same key
-    starts from it: here level 0 from level 2's trims, the same trim system (the row equal to the
-    level-0 sweep that trimmed itself, bit for bit: a resumed trim is exact,
-    test_orch_masters.py::test_resumed_trim_state_equals_fresh_trim). A damaged file is not
-    trusted: that group trims again and the file is replaced."""
-    doc = copy.deepcopy(TOY)
+    starts from it: level 3 from level 2's trims, the same trim system and parameters (the rows
+    equal to the level-3 sweep that trimmed itself, bit for bit: a resumed trim is exact,
+    test_orch_masters.py::test_resumed_trim_state_equals_fresh_trim). Level 0, whose W has
+    another parameter (convect_by_external; an FMU's saved state carries its parameters), does
+    not take them. A damaged file is not trusted: that group trims again and the file is
+    replaced."""
+    doc = copy.deepcopy(TOY) | {"mode": mode, "fmu_dir": str(toy_fmu_dir)}
     doc["cases"]["levels"] = [2]
     _rows_and_trims(doc, tmp_path / "level2")
     trims = tmp_path / "level2" / "trims"
-    assert len(list(trims.glob("*.pkl"))) == 2            # one trim per mu
-    doc["cases"]["levels"] = [0]
+    stored = sorted(trims.glob("*.pkl"))
+    assert len(stored) == 2                               # one trim per mu
+    doc["cases"]["levels"] = [3]
     ref, src_ref, _ = _rows_and_trims(doc, tmp_path / "alone")
     assert set(src_ref.values()) == {"computed"}
     rows, src, _ = _rows_and_trims(doc, tmp_path / "shared", trims)
     assert set(src.values()) == {"stored"}
     assert rows == ref
-    dry = main(["sweep", str(_write(tmp_path, doc)), "--out", str(tmp_path / "dry"),
-                "--trims", str(trims), "--dry-run"])
-    assert dry == 0
-    damaged = sorted(trims.glob("*.pkl"))[0]
+    level0 = copy.deepcopy(doc)
+    level0["cases"]["levels"] = [0]
+    _, src0, _ = _rows_and_trims(level0, tmp_path / "level0", trims)
+    assert set(src0.values()) == {"computed"}
+    damaged = stored[0]
     damaged.write_bytes(b"not a pickle")
     rows, src, status = _rows_and_trims(doc, tmp_path / "again", trims)
     assert sorted(src.values()) == ["computed", "stored"]

@@ -170,8 +170,7 @@ class ToyWakeConfig:
     lattice_nz: int = param(3, "1", "exchange lattice nodes along z", structural=True)
     mu: float = param(0.1, "1", "advance ratio")
     tau: float = param(3.0, "1/Omega", "inflow time constant")
-    convect_by_external: bool = param(False, "1", "v_ext shifts the inflow",
-                                      only_through="v_ext")
+    convect_by_external: bool = param(False, "1", "v_ext shifts the inflow")
     # a notional grid, so that run files and sweeps can refine it (the `box` key, variants):
     # the toy has no field; its inflow is scaled by 1 + grid_error grid_h^2, a manufactured
     # discretisation error of order 2 (off by default; the box does not enter at all)

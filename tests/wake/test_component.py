@@ -188,27 +188,6 @@ def drive(comp, nodes, r_nodes, r_col, gamma, t, dt):
     comp.do_step(t, dt)
 
 
-def test_a_zero_external_velocity_leaves_the_step_bitwise_unchanged():
-    """W's convect_by_external (levels 0, 1) acts only through v_ext
-    (param(only_through="v_ext")): with v_ext zero, as during a trim before the vortex
-    exists, a wake shed by a prescribed rotor is bitwise the one with the flag off, so the
-    sweep lets all four levels share one trim (orchestrator/sweep.py, the trim key)."""
-    r_nodes, r_col, nodes = prescribed_rotor(2, 4, 0.2)
-    gamma = np.full(2 * 4, 0.02)
-    runs = {}
-    for flag in (False, True):
-        comp = WakeComponent(small(convect_by_external=flag, mu=0.1))
-        comp.initialize(0.0)
-        dt = 2 * np.pi / 36
-        for n in range(6):
-            drive(comp, nodes, r_nodes, r_col, gamma, n * dt, dt)
-        runs[flag] = (comp.omega.copy(), comp.outputs["v_probe"].copy(),
-                      comp.outputs["v_lattice"].copy())
-    assert np.any(runs[False][0] != 0.0)
-    for a, b in zip(runs[False], runs[True]):
-        assert np.array_equal(a, b)
-
-
 def test_state_save_restore_and_errors(tmp_path):
     cfg = small(snapshot_dir=str(tmp_path / "snap"), snapshot_every=2)
     comp = WakeComponent(cfg)
