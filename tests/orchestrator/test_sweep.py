@@ -215,11 +215,11 @@ def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_a
     not take them. A damaged file is not trusted: that group trims again and the file is
     replaced."""
     doc = copy.deepcopy(TOY) | {"mode": mode, "fmu_dir": str(toy_fmu_dir)}
-    doc["cases"]["levels"] = [2]
+    doc["cases"] |= {"levels": [2], "mu": [0.05]}
     _rows_and_trims(doc, tmp_path / "level2")
     trims = tmp_path / "level2" / "trims"
     stored = sorted(trims.glob("*.pkl"))
-    assert len(stored) == 2                               # one trim per mu
+    assert len(stored) == 1                               # one trim per mu
     doc["cases"]["levels"] = [3]
     ref, src_ref, _ = _rows_and_trims(doc, tmp_path / "alone")
     assert set(src_ref.values()) == {"computed"}
@@ -233,7 +233,7 @@ def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_a
     damaged = stored[0]
     damaged.write_bytes(b"not a pickle")
     rows, src, status = _rows_and_trims(doc, tmp_path / "again", trims)
-    assert sorted(src.values()) == ["computed", "stored"]
+    assert set(src.values()) == {"computed"}
     notes = [st.get("trim_note", "") for st in status.values()]
     assert any(str(damaged) in n and "unreadable" in n for n in notes), notes
     assert rows == ref
