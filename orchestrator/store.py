@@ -133,12 +133,18 @@ class TrimStore:
     the trim system depends on (orchestrator/sweep.py), and a case resumed from a stored trim
     gives bitwise the case trimmed in place (``test_resumed_trim_state_equals_fresh_trim``), so
     a stored trim can serve any sweep that asks for the same key: a resumed sweep, or another
-    scenario with the same trims (``make paper``'s fig3 and fig4 share one folder). Files are
-    pickles written by this code for this code: read only folders you wrote yourself.
+    scenario whose trim systems and parameters are the same (``make paper``'s sweeps share one
+    folder). Files are pickles written by this code for this code: read only folders you
+    wrote yourself.
     """
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
+
+    @classmethod
+    def of_sweep(cls, root: str | Path, folder: str | Path | None = None) -> TrimStore:
+        """The store a sweep into ``root`` uses: ``folder`` (``--trims``) or ``root/trims``."""
+        return cls(folder if folder is not None else Path(root) / "trims")
 
     def path(self, key: str) -> Path:
         return self.folder / f"{key}.pkl"

@@ -557,7 +557,7 @@ def _watch(node):
 
 def _payload(scen: Scenario, group: list[CaseSpec], root: Path,
              trims: Path | None = None) -> dict:
-    return {"root": str(root), "trims": str(trims or root / "trims"),
+    return {"root": str(root), "trims": str(TrimStore.of_sweep(root, trims).folder),
             "source": scen.source, "docs": scen.docs,
             "introduce": scen.extra.get("introduce") or {},
             "cases": [dataclasses.asdict(c) for c in group]}
@@ -642,7 +642,7 @@ def write_summaries(scen: Scenario, root: Path, rows: list[dict]) -> None:
 
 def dry_run_lines(scen: Scenario, root: Path, trims: Path | None = None) -> list[str]:
     store = CaseStore(root)
-    trim_store = TrimStore(trims or root / "trims")
+    trim_store = TrimStore.of_sweep(root, trims)
     lines = []
     groups = trim_groups(scen.cases)
     gid = {c.key: i for i, g in enumerate(groups) for c in g}
@@ -771,8 +771,8 @@ def _start_cluster(workers: int):
         # are serial anyway, ENCOUNTER_THREADS=1 says so for everything else in the process.
         # No statistical profiler in the workers (the nannies pass this configuration on):
         # sampling every thread's stack each 10 ms takes the GIL from a case that holds it
-        # through its numba kernels; a level-0 case on the paper grid ran 0.89 of the
-        # default's wall time without it (docs/performance.md, session 8)
+        # through its numba kernels; a level-0 case on the paper grid ran in a median 0.91 of
+        # the default's wall time without it (docs/performance.md, session 8)
         with dask.config.set({"distributed.worker.profile.enabled": False}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.CRITICAL,
