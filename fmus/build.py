@@ -20,6 +20,7 @@ Command line: ``encounter build-fmus [--out DIR] [--config FILE] [--only NAME ..
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import hashlib
 import importlib
@@ -78,13 +79,14 @@ def _bundle(name: str):
     return bundle.collect(COMPONENTS[name][0], PROJECT_ROOT)
 
 
-def source_hash(name: str) -> str:
-    """Hash of what FMU ``name`` carries (its bundle, see fmus.bundle), its entry script and
-    the pythonfmu version: the build cache key."""
+def source_hash(name: str, code=None) -> str:
+    """Hash of what FMU ``name`` carries (its bundle ``code``, collected if not given, see
+    fmus.bundle), its entry script and the pythonfmu version: the build cache key."""
     import pythonfmu
 
+    code = _bundle(name) if code is None else code
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    h.update(_bundle(name).digest.encode() + b"\0" + script_path(name).read_bytes())
+    h.update(code.digest.encode() + b"\0" + script_path(name).read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -167,7 +169,9 @@ def build_fmu(component_name: str, build_config: dict | None = None, out_dir=DEF
         partial = out_dir / f".{path.stem}.{os.getpid()}.partial.fmu"
         before = set(sys.modules)
         try:
-            FmuBuilder.build_FMU(staged_script, dest=partial, project_files=[package, cfg_file])
+            with _indented_by_elementtree():
+                FmuBuilder.build_FMU(staged_script, dest=partial,
+                                     project_files=[package, cfg_file])
         finally:
             # pythonfmu imported the staged copy to write the model description and left its
             # folder on sys.path: forget both, so that this process loads the FMU's own copy
@@ -185,12 +189,56 @@ def build_fmu(component_name: str, build_config: dict | None = None, out_dir=DEF
         "parameter_starts": overrides,
         "n_variables": len(specs),
         "signature": signature,
-        "source_hash": source_hash(component_name),
+        "source_hash": source_hash(component_name, code),
         "bundle": code.name,
         "built": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
     path.with_suffix(".json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
     return path
+
+
+class _IndentedXml:
+    """What pythonfmu's builder gets from ``parseString(tostring(xml))``: the model description
+    element itself, indented by ElementTree when printed. pythonfmu writes modelDescription.xml
+    as ``parseString(tostring(xml)).toprettyxml()`` (serialise, parse into minidom, print),
+    and for the 150 000 variables of W and V that was two thirds of ``encounter build-fmus``
+    (cProfile: 91 of its 164 s). ``ET.indent`` and one serialisation give the same elements,
+    attributes and indentation (compared once on W's: equal but for ElementTree's ``" />"``;
+    tests/fmus/test_fmu_model_description.py reads them back and fmpy validates them)."""
+
+    def __init__(self, element):
+        self.element = element
+
+    def toprettyxml(self, encoding: str = "UTF-8", indent: str = "\t") -> bytes:
+        import xml.etree.ElementTree as ET
+
+        root = self.element
+        ET.indent(root, indent)
+        # minidom's declaration, double-quoted (ElementTree's own is single-quoted)
+        return (f'<?xml version="1.0" encoding="{encoding}"?>\n'
+                + ET.tostring(root, encoding="unicode") + "\n").encode(encoding)
+
+
+@contextlib.contextmanager
+def _indented_by_elementtree():
+    """pythonfmu's builder with ``tostring`` passing the element on and :class:`_IndentedXml`
+    for ``parseString`` (both restored after; a pythonfmu without these names, used only to
+    write modelDescription.xml in 0.7, is left as it is)."""
+    from pythonfmu import builder
+
+    names = {"tostring": lambda element, *args, **kwargs: element,
+             "parseString": _IndentedXml}
+    if not all(hasattr(builder, n) for n in names):
+        yield
+        return
+    originals = {n: getattr(builder, n) for n in names}
+    for n, f in names.items():
+        setattr(builder, n, f)
+    try:
+        yield
+    finally:
+        for n, f in originals.items():
+            setattr(builder, n, f)
 
 
 # -- command line ------------------------------------------------------------------------------
