@@ -30,7 +30,7 @@ Implied port mapping of an edge (docs/architecture.md, port tables):
 =================  ============================================================
 W -> A velocity    W.v_probe -> A.v_wake,   A.probe_x -> W.probe_x
 V -> A velocity    V.v_probe -> A.v_vortex, A.probe_x -> V.probe_x
-V -> W velocity    V.v_lattice -> W.v_ext   (W parameter convect_by_external = true)
+V -> W velocity    V.v_lattice -> W.v_ext   (a nonzero v_ext convects omega_W)
 W -> V velocity    W.v_lattice -> V.v_ext
 A -> W source      A.ll_x0, A.ll_x1, A.ll_gamma -> W (same names)
 W -> W, V -> V     self-induction, realised as component parameters (no data round trip):
@@ -170,15 +170,13 @@ class Graph:
 
     # -- resolution ---------------------------------------------------------------------------
     def node_parameters(self) -> dict[str, dict]:
-        """Per-node configuration overrides: the user's parameters plus those realising the
-        self-induction and external-convection edges."""
+        """Per-node configuration overrides: the user's parameters plus V's ``free``, which
+        realises its incoming velocity edges (W needs none: a nonzero v_ext convects it)."""
         out: dict[str, dict] = {}
         for n in self.nodes.values():
             p = dict(n.parameters)
             incoming = [e for e in self.edges if e.type == "velocity" and e.dst == n.name]
-            if n.kind == "Wake":
-                p["convect_by_external"] = any(not e.is_self for e in incoming)
-            elif n.kind == "Vortex":
+            if n.kind == "Vortex":
                 p["free"] = bool(incoming)
             out[n.name] = p
         return out
@@ -284,7 +282,7 @@ def graph_from_dict(data: dict, source: str = "<memory>", port_names=None) -> Gr
         params = nd.get("parameters", {})
         if not isinstance(params, dict):
             raise GraphError(f"{w}: parameters must be a table, got {params!r}")
-        for reserved in ("convect_by_external", "free"):
+        for reserved in ("free",):
             if reserved in params:
                 raise GraphError(f"{w}: parameter {reserved!r} is decided by the edges "
                                  f"(add or remove the velocity edge into {nname!r} instead)")

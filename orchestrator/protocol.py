@@ -142,6 +142,9 @@ class Case:
         vortices = graph.nodes_of("Vortex")
         self.vortex = vortices[0].name if vortices else None
         self.trimmed: Trimmed | None = None
+        #: called with the Trimmed state as soon as the trim is done (the sweep stores it there,
+        #: so that another task of the same trim can start from it while this case runs on)
+        self.on_trimmed = None
 
     # -- nodes ---------------------------------------------------------------------------------
     def make_node(self, name: str, extra: dict | None = None):
@@ -203,6 +206,8 @@ class Case:
             trim = self.trim(live)
             self.trimmed = trimmed = Trimmed(trim, live.master.t,
                                              {n: nd.save_state() for n, nd in live.nodes.items()})
+            if self.on_trimmed is not None:
+                self.on_trimmed(trimmed)
         enc = self.introduce(live, trim)
         self.settle(enc)
         summary = self.measure(enc, trim)

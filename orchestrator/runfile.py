@@ -28,7 +28,7 @@ SENSES = ("positive", "negative")
 MODES = ("fmi", "inprocess")
 KIND_TABLE = {"Rotor": "rotor", "Wake": "wake", "Vortex": "vortex"}
 #: fields the orchestrator sets itself (per case or from the graph edges)
-DERIVED_FIELDS = ("mu", "sense", "free", "convect_by_external", "n_probes")
+DERIVED_FIELDS = ("mu", "sense", "free", "n_probes")
 
 
 class RunConfigError(UsageError):

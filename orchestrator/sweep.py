@@ -288,9 +288,10 @@ def scenario_from_dict(data: dict, source: str = "<memory>", base_dir: Path | No
                                                                        g.resolve()),
                                 "mu": mu, "sense": sense, "params": params, **common}
                     key = _hash(resolved)
-                    # every trim-node parameter, even one that the trim does not use (W's
-                    # convect_by_external): an FMU's saved state carries its parameters, so a
-                    # trimmed state restores the parameters of the case that saved it
+                    # every trim-node parameter, even one that the trim does not use: an FMU's
+                    # saved state carries its parameters, so a trimmed state restores the
+                    # parameters of the case that saved it. None of W's depends on the level
+                    # (a nonzero v_ext convects it), so all four levels at one mu share a trim
                     trim_key = _hash({"trim_connections": trim_conns, "mu": mu,
                                       "params": {n: params[n] for n in trim_g.nodes}, **common})
                     name = case_dir_name(g.name, mu, sense)
@@ -341,6 +342,29 @@ def trim_groups(cases: list[CaseSpec]) -> list[list[CaseSpec]]:
     for c in cases:
         groups.setdefault(c.trim_key, []).append(c)
     return list(groups.values())
+
+
+def sweep_tasks(cases: list[CaseSpec]) -> list[list[CaseSpec]]:
+    """The sweep's tasks: every trim group cut into one task per graph (its cases in scenario
+    order), ordered in rounds: the first task of every group, then the second of every group,
+    and so on, the longest first within a round.
+
+    One task per trim group would put all four levels at one mu in one task (they share the
+    trim), too few and too long to keep two workers busy to the end. The first task of a group
+    trims and stores the trim as soon as it is done (run_group, TrimStore); a later task of
+    the group, which the rounds start after every group's first, finds it there. Only when
+    there are fewer groups than workers can a later task start before its trim is stored,
+    and it then trims too (the same numbers, bit for bit)."""
+    rounds: list[list[list[CaseSpec]]] = []
+    for group in trim_groups(cases):
+        by_graph: dict[str, list[CaseSpec]] = {}
+        for c in group:
+            by_graph.setdefault(c.graph, []).append(c)
+        for i, task in enumerate(by_graph.values()):
+            if i == len(rounds):
+                rounds.append([])
+            rounds[i].append(task)
+    return [t for r in rounds for t in sorted(r, key=lambda t: -len(t))]
 
 
 # -- one case, in a worker -------------------------------------------------------------------------
@@ -466,6 +490,17 @@ def run_group(payload: dict) -> list[dict]:
         if trimmed is None:
             trimmed, trim_note = trims.load(spec["trim_key"])
             case_trim = "computed" if trimmed is None else "stored"
+        stored = {"note": None}
+        if trimmed is None:
+            def store_trim(tr, _key=spec["trim_key"], _stored=stored):
+                # stored as soon as it is done, for the group's other tasks; a trim that cannot
+                # be stored costs them a trim, not this case its result
+                try:
+                    trims.save(_key, tr)
+                except OSError as exc:
+                    _stored["note"] = f"trim not stored in {trims.folder}: {exc}"
+
+            case.on_trimmed = store_trim
         dt = 2 * np.pi / cfg.time.steps_per_rev
         t_start = trimmed.t if trimmed is not None else 0.0   # a resumed case starts there
         try:
@@ -505,13 +540,12 @@ def run_group(payload: dict) -> list[dict]:
         finally:
             if trimmed is None:   # a case that failed after its trim still shares it
                 trimmed = getattr(case, "trimmed", None)
-                if trimmed is not None:
-                    trims.save(spec["trim_key"], trimmed)
             for node in created:
                 node.terminate()
             clear_extracted()
         status["wall_s"] = time.perf_counter() - t0
         status["trim_source"] = case_trim
+        trim_note = "; ".join(n for n in (trim_note, stored["note"]) if n)
         if trim_note:
             status["trim_note"] = trim_note
         status["fmu_log"] = [m[3] for m in log.messages if m[1] >= 2][-10:]
@@ -705,8 +739,8 @@ def run_sweep(scen: Scenario, root: Path, workers: int = 2, scheduler: str | Non
     store.clean_stale()
     (root / ".stop").unlink(missing_ok=True)
     write_run_json(scen, root)
-    todo = [g for g in trim_groups(scen.cases)
-            if not all(store.is_done(c.name, c.key) for c in g)]
+    todo = [t for t in sweep_tasks(scen.cases)
+            if not all(store.is_done(c.name, c.key) for c in t)]
     n_total = len(scen.cases)
     bar = None
     if progress:
@@ -796,10 +830,9 @@ def _run_dask(scen, todo, root, workers, scheduler, echo, bar, trims=None) -> No
     else:
         cluster, client = _start_cluster(workers)
     try:
-        # the longest groups first, so that the last ones to finish are short
-        order = sorted(todo, key=lambda g: -len(g))
+        order = todo   # sweep_tasks' order: by rounds, the longest first within each
         futures = [client.submit(run_group, _payload(scen, g, root, trims), pure=False,
-                                 key=f"group-{g[0].trim_key}-{os.getpid()}") for g in order]
+                                 key=f"task-{g[0].key}-{os.getpid()}") for g in order]
         pending = set(futures)
         asked_stop = False
         t_start = time.time()

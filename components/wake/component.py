@@ -8,7 +8,8 @@
   nodes at t and t + dt and bound circulation at t (ports ll_x0, ll_x1, ll_gamma).
 - v(omega_W + omega_bound): free-space Biot-Savart velocity (components/vtm/velocity.py).
 - v_ext: the external velocity on the exchange lattice (V's v_lattice), trilinearly spread to the
-  grid, added to the convecting velocity only when ``convect_by_external`` (levels 0 and 1).
+  grid, added to the convecting velocity whenever it is not zero (levels 0 and 1 connect it;
+  at levels 2 and 3 it stays zero and costs nothing).
 - Transport: WAF advection + stretching (components/vtm/transport.py), zero vorticity entering
   through inflow faces, zero-gradient outflow (vorticity leaves the grid).
 
@@ -57,7 +58,7 @@ import numpy as np
 from components.common.component import Component, ComponentError, Port, param
 from components.vtm.biot_savart import filament_velocity, velocity_at
 from components.vtm.deposition import KERNELS, BladeSource
-from components.vtm.grid import ExchangeLatticeConfig, Grid
+from components.vtm.grid import ExchangeLatticeConfig, Grid, lattice_fits
 from components.vtm.interpolation import interpolate
 from components.vtm.lattice_transfer import lattice_average, lattice_to_grid
 from components.vtm.solver import (
@@ -98,8 +99,6 @@ class WakeConfig(ExchangeLatticeConfig):
                             "(omega.grad)v or 'conservative' d(omega_j v)/dx_j (see "
                             "docs/wake.md, forward flight)", choices=STRETCHING)
     mu: float = param(0.0, "OmegaR", "advance ratio: free stream (-mu, 0, 0)")
-    convect_by_external: bool = param(False, "", "add v_ext (from the lattice) to the "
-                                      "convecting velocity (levels 0 and 1)")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
     project_interval: float = param(3.141592653589793, "1/Omega", "replace omega + bound by "
@@ -220,24 +219,6 @@ class WakeComponent(Component):
                     f"does not contain the rotor disc ({name} in [{-need[axis]:.6g}, "
                     f"{need[axis]:.6g}])")
 
-        if config.convect_by_external:
-            # v_ext is spread to the cell centres from the lattice and is zero outside its box,
-            # so the lattice must cover every cell centre (docs/wake_velocity.md)
-            lat_lo = (config.lattice_origin_x, config.lattice_origin_y, config.lattice_origin_z)
-            lat_n = (config.lattice_nx, config.lattice_ny, config.lattice_nz)
-            for axis, name in enumerate("xyz"):
-                c_lo = lo[axis] + 0.5 * config.grid_h
-                c_hi = lo[axis] + (n[axis] - 0.5) * config.grid_h
-                l_hi = lat_lo[axis] + (lat_n[axis] - 1) * config.lattice_spacing
-                tol = 1e-9 * config.grid_h
-                if lat_lo[axis] > c_lo + tol or l_hi < c_hi - tol:
-                    raise ValueError(
-                        f"{k}: convect_by_external=True needs the exchange lattice to cover the "
-                        f"grid's cell centres, but along {name} the lattice spans "
-                        f"[{lat_lo[axis]:.6g}, {l_hi:.6g}] (lattice_origin_{name}="
-                        f"{lat_lo[axis]!r}, lattice_n{name}={lat_n[axis]!r}) and the centres "
-                        f"[{c_lo:.6g}, {c_hi:.6g}]")
-
     @staticmethod
     def solver_options(config: WakeConfig) -> SolverOptions:
         """W's configuration of the shared vorticity solver: the blades' deposit as source."""
@@ -322,7 +303,16 @@ class WakeComponent(Component):
                            self.grid, np.asarray(points, dtype=float).reshape(-1, 3))
 
     def external_velocity_field(self) -> np.ndarray:
-        """v_ext spread from the lattice to the grid (3, nx, ny, nz)."""
+        """v_ext spread from the lattice to the grid (3, nx, ny, nz). The lattice must cover
+        every cell centre: v_ext is zero outside its box, and a jump to zero inside the grid
+        would be a source of vorticity (ComponentError otherwise, naming the uncovered axis)."""
+        uncovered, _ = lattice_fits(self.grid, self.lattice)
+        if uncovered:
+            raise ComponentError(
+                f"{self.kind}: v_ext is not zero, so it convects the wake, but the exchange "
+                f"lattice does not cover W's cell centres along {'; '.join(uncovered)}: enlarge "
+                f"the lattice (lattice_origin_*, lattice_n*) or shrink W's grid, or leave v_ext "
+                f"zero (unconnected)")
         return lattice_to_grid(self.inputs["v_ext"].reshape(-1, 3), self.lattice, self.grid)
 
     # -- lifecycle ---------------------------------------------------------------------------
@@ -352,7 +342,7 @@ class WakeComponent(Component):
         if self._x1_prev is not None:
             gap = float(np.max(np.abs(x0 - self._x1_prev)))
             self.diagnostics["closure_gap"] = max(self.diagnostics["closure_gap"], gap)
-        v_ext = self.external_velocity_field() if c.convect_by_external else None
+        v_ext = self.external_velocity_field() if np.any(self.inputs["v_ext"]) else None
         hook = _BladeDeposit(self.source, x0, x1, gamma, dt)
         try:
             _, n_sub = self.solver.advance(self.omega, t, dt, uniform=(-c.mu, 0.0, 0.0),

@@ -93,8 +93,7 @@ def compare_histories(name, params, inputs_at, n_steps, session_factory, fmu_dir
 def test_wake_fmu_identical_to_library(session_factory, fmu_dir):
     # a small grid passed as FMI parameters (the grid is not structural in W)
     params = {"grid_x0": -1.25, "grid_y0": -1.25, "grid_z0": -1.0, "grid_h": 0.25,
-              "grid_nx": 10, "grid_ny": 10, "grid_nz": 8, "mu": 0.05,
-              "convect_by_external": True}
+              "grid_nx": 10, "grid_ny": 10, "grid_nz": 8, "mu": 0.05}
     rng = np.random.default_rng(11)
     v_ext = 0.01 * rng.normal(size=3 * 27)
 

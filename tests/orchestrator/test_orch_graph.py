@@ -56,8 +56,10 @@ def test_level_graph_realises_paper_equation(level):
     params = g.node_parameters()
     # V frozen (Eq. 21 for all time) exactly when v_V = -mu (levels 1-3)
     assert params["V"]["free"] is (level == 0)
-    # W convected by v(omega_V) only at levels 0 and 1
-    assert params["W"]["convect_by_external"] is (level < 2)
+    # W convected by v(omega_V) only at levels 0 and 1: through the V -> W connection alone,
+    # with no parameter, so that all four levels share one trim (docs/sweep.md)
+    assert params["W"] == {}
+    assert any(c.dst == "W" and c.dst_port == "v_ext" for c in g.resolve()) is (level < 2)
 
 
 def test_level3_literal_has_no_wake_at_the_blades():
@@ -80,7 +82,8 @@ def test_user_graph_vortex_free_wake_blind():
     assert g.sees("V") == {("W", "live"), ("V", "live")}   # the vortex moves ...
     assert g.sees("W") == {("W", "live")}                  # ... but the wake does not feel it
     p = g.node_parameters()
-    assert p["V"]["free"] is True and p["W"]["convect_by_external"] is False
+    assert p["V"]["free"] is True and p["W"] == {}
+    assert not any(c.dst == "W" and c.dst_port == "v_ext" for c in g.resolve())
 
 
 def base_doc():

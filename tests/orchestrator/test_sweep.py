@@ -24,7 +24,8 @@ from pathlib import Path
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.sweep import load_scenario, run_sweep, scenario_from_dict, trim_groups
+from orchestrator.sweep import (load_scenario, run_sweep, scenario_from_dict, sweep_tasks,
+                                trim_groups)
 
 ROOT = Path(__file__).resolve().parents[2]
 ENCOUNTER = [sys.executable, "-m", "orchestrator.cli"]
@@ -110,11 +111,17 @@ def test_case_keys_follow_the_resolved_configuration():
     same = [c for c in s.cases if c.axes["rotor.lock_number"] == 4.8]
     # 4.8 is the toy rotor's default, so those cases resolve to the configuration of `a`
     assert {c.key for c in same} == {c.key for c in a.cases}
-    # levels 0 and 1 share a trim (A + W with W convected by the vortex, no vortex during the
-    # trim), as do 2 and 3: per mu one group of each pair
+    # all four levels at one mu share a trim (A + W, no vortex during the trim, no W
+    # parameter that depends on the level): one group a mu
     groups = trim_groups(a.cases)
-    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1], [0, 1], [2, 3],
-                                                                  [2, 3]]
+    assert sorted(sorted(c.level for c in g) for g in groups) == [[0, 1, 2, 3]] * 2
+    # the tasks: one per graph, the first task of every group (the one that trims) before
+    # any group's second
+    tasks = sweep_tasks(a.cases)
+    assert [len(t) for t in tasks] == [1] * 8
+    firsts = {g[0].key for g in groups}
+    assert {t[0].key for t in tasks[:2]} == firsts
+    assert sorted(c.key for t in tasks for c in t) == sorted(c.key for c in a.cases)
 
 
 def test_the_bundled_scenarios_load():
@@ -208,32 +215,32 @@ def _rows_and_trims(doc: dict, out: Path, trims: Path | None = None):
 def test_stored_trims_serve_another_scenario_bit_for_bit_and_damage_is_trimmed_again(
         tmp_path, toy_fmu_dir, mode):
     """Each group's trim is stored (<trims>/<trim key>.pkl) and a later group with the same key
-    starts from it: level 3 from level 2's trims, the same trim system and parameters (the rows
-    equal to the level-3 sweep that trimmed itself, bit for bit: a resumed trim is exact,
-    test_orch_masters.py::test_resumed_trim_state_equals_fresh_trim). Level 0, whose W has
-    another parameter (convect_by_external; an FMU's saved state carries its parameters), does
-    not take them. A damaged file is not trusted: that group trims again and the file is
-    replaced."""
+    starts from it: levels 0 and 3 from level 2's trims, the same trim system (A + W) with the
+    same parameters (W has none that depends on the level: a nonzero v_ext convects it, and an
+    FMU's saved state carries its parameters). The rows equal those of the sweep that trimmed
+    itself, bit for bit (a resumed trim is exact,
+    test_orch_masters.py::test_resumed_trim_state_equals_fresh_trim), at level 0 too, where V
+    is free and convects W after the trim. Within a sweep the group's first task (level 0)
+    trims and stores, its second (level 3) starts from the stored trim. A damaged file is not
+    trusted: that group trims again and the file is replaced."""
     doc = copy.deepcopy(TOY) | {"mode": mode, "fmu_dir": str(toy_fmu_dir)}
     doc["cases"] |= {"levels": [2], "mu": [0.05]}
     _rows_and_trims(doc, tmp_path / "level2")
     trims = tmp_path / "level2" / "trims"
     stored = sorted(trims.glob("*.pkl"))
     assert len(stored) == 1                               # one trim per mu
-    doc["cases"]["levels"] = [3]
+    doc["cases"]["levels"] = [0, 3]
     ref, src_ref, _ = _rows_and_trims(doc, tmp_path / "alone")
-    assert set(src_ref.values()) == {"computed"}
+    level = {r["name"]: r["level"] for r in ref}
+    by_level = {level[n]: s for n, s in src_ref.items()}
+    assert by_level == {0: "computed", 3: "stored"}
     rows, src, _ = _rows_and_trims(doc, tmp_path / "shared", trims)
     assert set(src.values()) == {"stored"}
     assert rows == ref
-    level0 = copy.deepcopy(doc)
-    level0["cases"]["levels"] = [0]
-    _, src0, _ = _rows_and_trims(level0, tmp_path / "level0", trims)
-    assert set(src0.values()) == {"computed"}
     damaged = stored[0]
     damaged.write_bytes(b"not a pickle")
     rows, src, status = _rows_and_trims(doc, tmp_path / "again", trims)
-    assert set(src.values()) == {"computed"}
+    assert {level[n]: s for n, s in src.items()} == {0: "computed", 3: "stored"}
     notes = [st.get("trim_note", "") for st in status.values()]
     assert any(str(damaged) in n and "unreadable" in n for n in notes), notes
     assert rows == ref

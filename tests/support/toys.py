@@ -170,7 +170,6 @@ class ToyWakeConfig:
     lattice_nz: int = param(3, "1", "exchange lattice nodes along z", structural=True)
     mu: float = param(0.1, "1", "advance ratio")
     tau: float = param(3.0, "1/Omega", "inflow time constant")
-    convect_by_external: bool = param(False, "1", "v_ext shifts the inflow")
     # a notional grid, so that run files and sweeps can refine it (the `box` key, variants):
     # the toy has no field; its inflow is scaled by 1 + grid_error grid_h^2, a manufactured
     # discretisation error of order 2 (off by default; the box does not enter at all)
@@ -235,9 +234,8 @@ class ToyWake(Component):
         dr = np.diff(r_edge, axis=1)
         g = self.inputs["ll_gamma"].reshape(c.n_blades, c.n_stations)
         ct = float(np.sum(g * r * dr)) / np.pi
-        ext = 0.0
-        if c.convect_by_external:
-            ext = float(np.mean(self.inputs["v_ext"].reshape(-1, 3)[:, 2]))
+        # v_ext shifts the inflow (zero unless V -> W is connected, as for the real W)
+        ext = float(np.mean(self.inputs["v_ext"].reshape(-1, 3)[:, 2]))
         nsub = 4
         h = dt / nsub
         for _ in range(nsub):

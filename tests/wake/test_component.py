@@ -91,10 +91,15 @@ def test_invalid_configuration_names_value(field, value, match):
 
 
 def test_external_convection_needs_lattice_over_grid():
-    # v_ext is zero outside the lattice box, so convecting by it needs the box to cover the grid
-    with pytest.raises(ValueError, match="lattice_origin_x=-1.0"):
-        WakeComponent(small(convect_by_external=True, lattice_origin_x=-1.0))
-    WakeComponent(small(convect_by_external=False, lattice_origin_x=-1.0))
+    # v_ext is zero outside the lattice box, so convecting by it needs the box to cover the grid:
+    # a W whose lattice does not is fine while v_ext is zero (levels 2, 3) and refuses, naming
+    # the axis, the first step at which it is not
+    comp = WakeComponent(small(lattice_origin_x=-1.0))
+    comp.initialize()
+    comp.do_step(0.0, 0.1)
+    comp.inputs["v_ext"][:] = 0.01
+    with pytest.raises(ComponentError, match=r"does not cover W's cell centres along x \(centres"):
+        comp.do_step(0.1, 0.1)
 
 
 def test_cfl_substepping_matches_small_steps():
@@ -139,19 +144,20 @@ def test_cfl_substepping_matches_small_steps():
         capped.do_step(0.0, 1.0)
 
 
-def test_external_velocity_convects_only_when_enabled():
-    # A uniform v_ext = (0, 0, -0.2) on the lattice, spread to the grid, must convect omega_W when
-    # convect_by_external is on (levels 0, 1) and be ignored when off. A weak ring (Gamma = 1e-3,
-    # self-induced speed ~ 4e-4) isolates the external convection: with it on, the run must
-    # equal pure advection of the ring by the transport at (0, 0, -0.2) (centroid shift -0.1986
-    # for T = 1, the limited-WAF value of -0.2; see the CFL test), with it off the ring must
-    # stay put; both to within the self-induced drift 4e-4 T plus rounding.
+def test_external_velocity_convects_the_wake():
+    # A uniform v_ext = (0, 0, -0.2) on the lattice, spread to the grid, must convect omega_W
+    # (levels 0, 1 connect V's v_lattice to it), and v_ext = 0 (levels 2, 3: unconnected) must
+    # leave the ring put. A weak ring (Gamma = 1e-3, self-induced speed ~ 4e-4) isolates the
+    # external convection: with v_ext the run must equal pure advection of the ring by the
+    # transport at (0, 0, -0.2) (centroid shift -0.1986 for T = 1, the limited-WAF value of
+    # -0.2; see the CFL test), without it the ring must stay put; both to within the
+    # self-induced drift 4e-4 T plus rounding.
     T = 1.0
     shifts = {}
     for flag in (True, False):
-        comp = WakeComponent(small(convect_by_external=flag))
+        comp = WakeComponent(small())
         start_with(comp, ring(comp, gamma=1e-3))
-        comp.inputs["v_ext"].reshape(-1, 3)[:, 2] = -0.2
+        comp.inputs["v_ext"].reshape(-1, 3)[:, 2] = -0.2 if flag else 0.0
         c0 = centroid(comp)
         for n in range(5):
             comp.do_step(0.2 * n, 0.2 * T)
