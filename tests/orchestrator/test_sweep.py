@@ -24,8 +24,13 @@ from pathlib import Path
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.sweep import (load_scenario, run_sweep, scenario_from_dict, sweep_tasks,
-                                trim_groups)
+from orchestrator.sweep import (
+    load_scenario,
+    run_sweep,
+    scenario_from_dict,
+    sweep_tasks,
+    trim_groups,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 ENCOUNTER = [sys.executable, "-m", "orchestrator.cli"]
