@@ -7,9 +7,10 @@ limits, measured on the same arrays in the same run.
   serial against serial and threaded against threaded. The grids fit in the caches of this
   machine, so the bound is that pass, not a DRAM copy bandwidth.
 - The velocity solve is timed against the bare FFT of the same grid: a forward and an inverse
-  3-D real transform of the three components on the grid's own shape, same threads; both
-  methods of FreeSpaceVelocity ("hockney", "dirichlet", with the Dirichlet solve's stages),
-  with the vorticity filling the grid and only its central half along each axis (fill 0.5).
+  3-D real transform of the three components on the grid's own shape, in the solve's precision,
+  same threads; both methods of FreeSpaceVelocity ("hockney", "dirichlet", with the Dirichlet
+  solve's stages), with the vorticity filling the grid and only its central half along each
+  axis (fill 0.5).
 - Active cells (issue 11): one transport step (S A S, one sub-step) on a fixed big grid
   against the number of cells that hold vorticity (cubes of random vorticity of growing side
   at the centre), with the active-cell kernels (the default) and the whole-grid ones
@@ -253,8 +254,12 @@ def bench_velocity(name, shape, repeat, workers, precision, method="hockney",
     solver = FreeSpaceVelocity(grid, workers=workers, precision=precision, method=method)
     out = np.empty_like(omega)
 
+    # the transform in the solve's precision: a float32 solve's floor is the float32 FFT, which
+    # costs 0.5-0.7 of the float64 one (until 2026-12-23 every row used the float64 FFT)
+    omega_fft = omega.astype(np.float32 if precision == "float32" else np.float64)
+
     def bare():
-        sfft.irfftn(sfft.rfftn(omega, axes=(1, 2, 3), workers=workers), s=shape,
+        sfft.irfftn(sfft.rfftn(omega_fft, axes=(1, 2, 3), workers=workers), s=shape,
                     axes=(1, 2, 3), workers=workers)
 
     # thread CPU time misses the work of other threads, so threaded rows use the wall clock
@@ -291,8 +296,8 @@ def main(argv=None) -> dict:
                   f"{r['fused_pass_ms']:8.3f} {r['fused_passes']:7.1f} "
                   f"{r['Mcell_updates_per_s']:8.1f}")
     print(f"\n{'grid':>10} {'method':>9} {'fill':>4} {'precision':>9} {'box':>14} {'wk':>2} "
-          f"{'solve ms':>9} {'bare FFT ms':>11} {'x bare':>6}   (bare: float64 on the grid; "
-          "box: FFT box, or the Dirichlet box's interior)")
+          f"{'solve ms':>9} {'bare FFT ms':>11} {'x bare':>6}   (bare: on the grid, in the "
+          "solve's precision; box: FFT box, or the Dirichlet box's interior)")
     cases = [(m, f) for m in ("hockney", "dirichlet") for f in (1.0, 0.5)]
     for name, shape in grids.items():
         for method, fill in cases:
