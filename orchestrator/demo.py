@@ -26,19 +26,31 @@ def register(subparsers) -> None:
 
 
 def cli_demo(args) -> int:
-    import argparse
-
     from orchestrator.errors import UsageError
     from orchestrator.sweep import cli_sweep
 
     try:
-        return cli_sweep(argparse.Namespace(
-            scenario=args.scenario, workers=args.workers, scheduler=None, out=args.out,
-            mode=args.mode, dry_run=False, no_report=False, no_progress=False))
+        return cli_sweep(sweep_arguments(args))
     except UsageError as exc:
         if "physics libraries are not available" in str(exc):
             return _analytic_fallback(Path(args.out), exc)
         raise
+
+
+def sweep_arguments(args):
+    """The arguments of ``encounter sweep SCENARIO --workers N --out OUT [--mode M]``, parsed by
+    the sweep's own parser, so every option the sweep reads has the sweep's default (a copy of
+    its argument list here lost ``--trims`` when the sweep gained it, and ``make demo`` failed)."""
+    import argparse
+
+    from orchestrator import sweep
+
+    parser = argparse.ArgumentParser(prog="encounter")
+    sweep.register(parser.add_subparsers())
+    argv = ["sweep", args.scenario, "--workers", str(args.workers), "--out", str(args.out)]
+    if args.mode:
+        argv += ["--mode", args.mode]
+    return parser.parse_args(argv)
 
 
 def _analytic_fallback(out: Path, why) -> int:

@@ -74,6 +74,31 @@ def test_unwritable_out_is_one_line_exit_2_nothing_written(toy_run, tmp_path, mo
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "toy.toml"]
 
 
+def test_demo_is_the_sweep_of_its_scenario_with_the_sweeps_defaults(toy_run, tmp_path,
+                                                                     monkeypatch):
+    """`encounter demo` (what `make demo` runs) runs to its summary and report. Its arguments
+    come from the sweep's own parser: a hand-written copy lost --trims when the sweep gained it,
+    and the demo stopped with an AttributeError that no test saw."""
+    import argparse
+
+    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", MODULES)
+    doc = copy.deepcopy(toy_run)
+    doc["cases"]["levels"] = [2, 3]
+    run_file = tmp_path / "toy.toml"
+    run_file.write_text(toml_dump(doc))
+    out = tmp_path / "demo"
+    assert cli.main(["demo", "--scenario", str(run_file), "--out", str(out),
+                     "--workers", "0"]) == 0
+    rows = list(csv.DictReader(open(out / "summary.csv")))
+    assert sorted(r["graph"] for r in rows) == ["level2", "level3"]
+    assert (out / "REPORT.md").is_file()
+    from orchestrator.demo import sweep_arguments
+
+    ns = sweep_arguments(argparse.Namespace(scenario=str(run_file), workers=0, out=str(out),
+                                            mode=None))
+    assert ns.trims is None and ns.dry_run is False and ns.func.__name__ == "cli_sweep"
+
+
 def test_quiet_and_verbose(toy_run, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", MODULES)
     doc = copy.deepcopy(toy_run)
