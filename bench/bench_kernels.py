@@ -246,6 +246,13 @@ def bench_active(shape, sides, repeat) -> list[dict]:
     return rows
 
 
+def bare_fft(omega: np.ndarray, workers: int) -> None:
+    """The reference a velocity solve is measured against: a forward and an inverse real 3-D
+    transform of the three components on the grid's own shape, in omega's precision."""
+    sfft.irfftn(sfft.rfftn(omega, axes=(1, 2, 3), workers=workers), s=omega.shape[1:],
+                axes=(1, 2, 3), workers=workers)
+
+
 def bench_velocity(name, shape, repeat, workers, precision, method="hockney",
                    fill=1.0) -> dict:
     grid = Grid(tuple(-0.05 * np.asarray(shape)), 0.1, shape)
@@ -259,8 +266,7 @@ def bench_velocity(name, shape, repeat, workers, precision, method="hockney",
     omega_fft = omega.astype(np.float32 if precision == "float32" else np.float64)
 
     def bare():
-        sfft.irfftn(sfft.rfftn(omega_fft, axes=(1, 2, 3), workers=workers), s=shape,
-                    axes=(1, 2, 3), workers=workers)
+        bare_fft(omega_fft, workers)
 
     # thread CPU time misses the work of other threads, so threaded rows use the wall clock
     clock = time.thread_time if workers == 1 else time.perf_counter

@@ -35,111 +35,74 @@ from collections import defaultdict  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-import scipy.fft as sfft  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_kernels import paired  # noqa: E402
-from bench_study import _master  # noqa: E402
+from bench_kernels import bare_fft, paired  # noqa: E402
+from bench_study import MU, warmed_master  # noqa: E402
 
 from components.vtm.transport import VorticityTransport  # noqa: E402
 from components.vtm.velocity import FreeSpaceVelocity  # noqa: E402
 
-MU = 0.05
-
 
 class Tally:
-    """Calls and thread-CPU seconds of the wrapped methods, by (what, grid shape, precision)."""
+    """Calls and thread-CPU seconds of the wrapped methods, by (what, key of the object)."""
 
     def __init__(self):
         self.calls = defaultdict(int)
         self.seconds = defaultdict(float)
         self.on = False
 
-    def wrap(self, cls, name: str, what: str, shape_of, precision_of):
+    def wrap(self, cls, name: str, what: str, key_of, nesting: dict | None = None) -> None:
+        """Time cls.name under (what, key_of(obj)). Methods given the same ``nesting`` dict
+        count once when one calls another (the outer call is timed)."""
         original = getattr(cls, name)
+        nesting = {"depth": 0} if nesting is None else nesting
         tally = self
 
         def timed(obj, *args, **kwargs):
-            if not tally.on:
+            if not tally.on or nesting["depth"]:
                 return original(obj, *args, **kwargs)
+            nesting["depth"] += 1
             t0 = time.thread_time()
             try:
                 return original(obj, *args, **kwargs)
             finally:
-                key = (what, shape_of(obj), precision_of(obj))
+                nesting["depth"] -= 1
+                key = (what, *key_of(obj))
                 tally.calls[key] += 1
                 tally.seconds[key] += time.thread_time() - t0
 
         setattr(cls, name, timed)
-        return original
 
 
 def instrument(tally: Tally) -> None:
-    """Wrap the solves and the transport step (once a process). A solve is a call of velocity()
-    or velocities(); a Hockney velocities(), which calls velocity(), counts once."""
-    def shape(s):
-        return tuple(int(n) for n in s.grid.shape)
-
-    def precision(s):
-        return np.dtype(s._real).name
-
-    depth = {"n": 0}
-    for name in ("velocity", "velocities"):
-        original = getattr(FreeSpaceVelocity, name)
-
-        def timed(obj, *args, _original=original, **kwargs):
-            if not tally.on or depth["n"]:
-                return _original(obj, *args, **kwargs)
-            depth["n"] += 1
-            t0 = time.thread_time()
-            try:
-                return _original(obj, *args, **kwargs)
-            finally:
-                depth["n"] -= 1
-                key = ("solve", shape(obj), precision(obj))
-                tally.calls[key] += 1
-                tally.seconds[key] += time.thread_time() - t0
-
-        setattr(FreeSpaceVelocity, name, timed)
-    tally.wrap(VorticityTransport, "step", "transport step", lambda t: tuple(t.grid.shape),
-               lambda t: "")
+    """Wrap the solves, the transport step and the nodes' steps (once a process). A solve is a
+    call of velocity() or velocities(); a Hockney velocities(), which calls velocity(), counts
+    once. A node's step includes the solves and transport steps it makes."""
     from orchestrator.master import InProcessNode
 
-    # each node's do_step, inclusive of the solves and transport steps it makes
-    tally.wrap(InProcessNode, "_step", "node step", lambda n: n.name, lambda n: n.kind)
+    solves = {"depth": 0}
+    for name in ("velocity", "velocities"):
+        tally.wrap(FreeSpaceVelocity, name, "solve",
+                   lambda s: (tuple(s.grid.shape), np.dtype(s._real).name), solves)
+    tally.wrap(VorticityTransport, "step", "transport step", lambda t: (tuple(t.grid.shape), ""))
+    tally.wrap(InProcessNode, "_step", "node step", lambda n: (n.name, n.kind))
 
 
 def bare_fft_s(shape, precision: str, repeat: int = 15) -> float:
-    real = np.dtype(precision)
-    rng = np.random.default_rng(0)
-    omega = rng.standard_normal((3, *shape)).astype(real)
-
-    def bare():
-        sfft.irfftn(sfft.rfftn(omega, axes=(1, 2, 3), workers=1), s=shape, axes=(1, 2, 3),
-                    workers=1)
-
-    t, _, _ = paired(bare, bare, repeat, time.thread_time)
+    omega = np.random.default_rng(0).standard_normal((3, *shape)).astype(np.dtype(precision))
+    t, _, _ = paired(lambda: bare_fft(omega, 1), lambda: bare_fft(omega, 1), repeat,
+                     time.thread_time)
     return t
 
 
 def measure(cfg, which: str, warmup: float, revs: float, tally: Tally) -> dict:
-    from orchestrator.graph import load_graph
-    from orchestrator.protocol import Case
-
     tally.calls.clear()
     tally.seconds.clear()
-    g = load_graph(which)
-    case = Case(cfg, g, MU, "positive")
-    conns = g.resolve()
-    needed = case._needed(conns)
-    conns = [c for c in conns if c.dst in needed and (c.src in needed or c.mode == "replay")]
-    nodes = {n: case.make_node(n) for n in needed}
-    m = _master(case, conns, nodes)
-    m.initialize(0.0)
-    m.run(int(round(warmup * case.spr)))
+    case, m, _ = warmed_master(cfg, which, warmup)
     n = max(1, int(round(revs * case.spr)))
     tally.on = True
     c0 = time.thread_time()

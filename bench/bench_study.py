@@ -50,8 +50,9 @@ def _master(case, graph_conns, nodes):
     return Master(nodes, graph_conns, case.dt, case.spr, controls=ctrl, replays=replays)
 
 
-def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
-    """s/rev and CPU/wall of one configuration: 'trim' (A + W) or 'level0' .. 'level3'."""
+def warmed_master(cfg, which: str, warmup: float):
+    """(case, master, node names) of one configuration at mu = MU, positive vortex, after
+    ``warmup`` revolutions: 'trim' (A + W) or 'level0' .. 'level3'."""
     from orchestrator.graph import load_graph
     from orchestrator.protocol import Case
 
@@ -65,6 +66,12 @@ def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
     m = _master(case, conns, nodes)
     m.initialize(0.0)
     m.run(int(round(warmup * case.spr)))
+    return case, m, needed
+
+
+def time_config(cfg, which: str, revs: float, warmup: float) -> dict:
+    """s/rev and CPU/wall of one configuration: 'trim' (A + W) or 'level0' .. 'level3'."""
+    case, m, needed = warmed_master(cfg, which, warmup)
     n = max(1, int(round(revs * case.spr)))
     busy0 = machine_busy_s()
     t0, c0 = time.perf_counter(), time.process_time()
