@@ -40,7 +40,7 @@ import numpy as np
 from components.common.component import ComponentError
 from components.vtm.deposition import KERNELS
 from components.vtm.grid import Grid
-from components.vtm.transport import LIMITERS, VorticityTransport
+from components.vtm.transport import LIMITERS, SCHEMES, VorticityTransport
 from components.vtm.velocity import DIFFERENCE_ORDERS, METHODS, PRECISIONS, FreeSpaceVelocity
 
 #: stretching forms of the transport: (omega.grad)v, or d(omega_j v_i)/dx_j
@@ -70,6 +70,9 @@ class SolverOptions:
     #: face velocities (u_L + u_R)/2 that WAF advects with, vanish to round-off; 4 leaves
     #: |div v| h/|v| of a few per cent on a deposited wake (docs/wake.md "Velocity")
     curl_order: int = 4
+    #: transport scheme (components.vtm.transport.SCHEMES): "waf" (split WAF advection, the
+    #: stretching form above around it) or "curl" (flux-CT curl form; ignores ``stretching``)
+    scheme: str = "waf"
 
 
 def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
@@ -81,7 +84,10 @@ def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
       over revolutions 10-12);
     - the solenoidal projection with the perturbation source: delta is open at V's grid ends by
       construction (the disturbed vortex continues outside), so curl v(delta) inside the box is
-      not delta (docs/vortex.md "Solver configuration").
+      not delta (docs/vortex.md "Solver configuration");
+    - the curl scheme with a CIC deposit (it keeps the deposit's O(1) central divergence for
+      good) or with the perturbation source (its inflow faces bring vorticity in, which the
+      curl scheme's ghosts do not hold; docs/wake_transport.md "The curl-form scheme").
     """
     if o.limiter not in LIMITERS:
         raise ValueError(f"{who}: limiter={o.limiter!r} is not one of {sorted(LIMITERS)}")
@@ -104,6 +110,13 @@ def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
     if o.curl_order not in DIFFERENCE_ORDERS:
         raise ValueError(f"{who}: curl_order={o.curl_order!r} is not one of "
                          f"{list(DIFFERENCE_ORDERS)}")
+    if o.scheme not in SCHEMES:
+        raise ValueError(f"{who}: scheme={o.scheme!r} is not one of {list(SCHEMES)}")
+    if o.scheme == "curl" and o.source not in ("none", "deposit:solenoidal"):
+        raise ValueError(f"{who}: scheme='curl' with source={o.source!r}: the curl scheme keeps "
+                         "the central divergence of omega, so it needs a deposit whose "
+                         "divergence telescopes (deposit_kernel='solenoidal'), and it takes zero "
+                         "inflow only (not V's perturbation)")
     if int(o.max_substeps) < 1:
         raise ValueError(f"{who}: max_substeps={o.max_substeps!r} must be >= 1")
     if o.source == "deposit:cic" and o.stretching == "conservative":
@@ -143,7 +156,8 @@ class VorticitySolver:
         self.options = options
         self.who = who
         self.transport = VorticityTransport(grid, options.limiter, options.cfl, "zero",
-                                            stretching=options.stretching)
+                                            stretching=options.stretching,
+                                            scheme=options.scheme)
         # the Dirichlet solve's psi holds the fourth-order curl's halo whatever curl_order is,
         # so one psi gives the transport's curl and the consumers' (induced_pair)
         self._curl_from_psi = options.velocity_method == "dirichlet"

@@ -43,6 +43,7 @@ import numpy as np
 
 from components.common.component import ComponentError
 from components.common.threads import kernel_threads
+from components.vtm import _curl_kernels as curl_kernels
 from components.vtm import _waf_kernels as waf_kernels
 from components.vtm.grid import Grid
 
@@ -56,6 +57,14 @@ LIMITERS: dict[str, int] = {
     "upwind": waf_kernels.UPWIND,
     "none": waf_kernels.NONE,
 }
+
+#: transport schemes: "waf", the split WAF advection with stretching around it (module
+#: docstring); "curl", omega += dt curl_c(v x omega) with upwind flux-CT fluxes, which keeps the
+#: central divergence of omega unchanged by construction (components/vtm/_curl_kernels.py)
+SCHEMES = ("waf", "curl")
+#: the slope limiter of the curl scheme's reconstruction for each limiter name
+CURL_SLOPES = {"superbee": curl_kernels.SUPERBEE, "vanleer": curl_kernels.VANLEER,
+               "minmod": curl_kernels.MINMOD, "mc": curl_kernels.MC}
 
 #: Properties of each limiter: formal order on smooth solutions and whether the scheme is TVD
 #: (Toro 2009, sec. 13.7.2: B must lie in the TVD region 0 <= B <= min(2r, 2) for r > 0, B = 0 for
@@ -128,7 +137,7 @@ class VorticityTransport:
                  boundary: GhostSpec = "zero", splitting: str = "strang",
                  parallel: bool | None = None, stretching: str = "conservative",
                  projector: Callable[[np.ndarray], np.ndarray] | None = None,
-                 project_every: int = 0, active: bool = True):
+                 project_every: int = 0, active: bool = True, scheme: str = "waf"):
         if not isinstance(grid, Grid):
             raise ValueError(f"VorticityTransport: grid must be a Grid, got {type(grid).__name__}")
         if limiter not in LIMITERS:
@@ -149,6 +158,13 @@ class VorticityTransport:
             raise ValueError(f"VorticityTransport: stretching={stretching!r} must be "
                              "'conservative' or 'gradient'")
         self.stretching = stretching
+        if scheme not in SCHEMES:
+            raise ValueError(f"VorticityTransport: scheme={scheme!r} is not one of {SCHEMES}")
+        if scheme == "curl" and limiter not in CURL_SLOPES:
+            raise ValueError(f"VorticityTransport: limiter={limiter!r} has no slope form for "
+                             f"scheme='curl' (one of {sorted(CURL_SLOPES)})")
+        self.scheme = scheme
+        self._curl_work = None
         if int(project_every) < 0 or (project_every and projector is None):
             raise ValueError(f"VorticityTransport: project_every={project_every!r} needs a "
                              "projector callable and must be >= 0")
@@ -179,6 +195,7 @@ class VorticityTransport:
         g = self.grid
         nx, ny, nz = g.shape
         glo, ghi = [], []
+        self._zero_inflow = isinstance(boundary, str)
         if isinstance(boundary, str):
             if boundary != "zero":
                 raise ValueError(f"VorticityTransport.set_boundary: boundary={boundary!r}; "
@@ -254,7 +271,12 @@ class VorticityTransport:
     def max_stable_dt(self, vel: np.ndarray) -> float:
         """Largest dt with max |v_a| dt / h <= cfl for every direction a (the face velocities
         are means of cell velocities, so they never exceed the cell maximum). inf if vel = 0."""
-        vmax = float(np.max(np.abs(vel)))
+        if self.scheme == "curl":
+            # unsplit: the three directions' Courant numbers add up in a cell, and the MUSCL
+            # slopes halve the forward-Euler TVD limit (Heun keeps it)
+            vmax = float(np.max(np.sum(np.abs(vel), axis=0))) * 2.0
+        else:
+            vmax = float(np.max(np.abs(vel)))
         if not np.isfinite(vmax):
             raise ComponentError("VorticityTransport.max_stable_dt: non-finite velocity "
                                  f"(max |v| = {vmax})")
@@ -398,6 +420,13 @@ class VorticityTransport:
                              f"{getattr(source, 'shape', None)}, expected {omega.shape}")
         n = self.substeps(vel, dt)
         h = dt / n
+        if self.scheme == "curl":
+            for s in range(n):
+                if source is not None and s == n // 2:
+                    omega += source
+                self._curl_once(omega, vel, h)
+            self._after_step(omega, vel, dt, n)
+            return omega
         self._find_active(omega)
         for s in range(n):
             if source is not None and s == n // 2:
@@ -406,13 +435,44 @@ class VorticityTransport:
             self._stretch_once(omega, vel, 0.5 * h)
             self._advect_once(omega, vel, h)
             self._stretch_once(omega, vel, 0.5 * h)
+        self._after_step(omega, vel, dt, n)
+        return omega
+
+    def curl_rate(self, omega: np.ndarray, vel: np.ndarray,
+                  out: np.ndarray | None = None) -> np.ndarray:
+        """curl_c(G) of scheme "curl" (components/vtm/_curl_kernels.py): d(omega)/dt with vel
+        frozen; its central divergence is zero to rounding."""
+        if self._curl_work is None:
+            self._curl_work = curl_kernels.work_arrays(self.grid.shape)
+        P, V, Gc = self._curl_work
+        curl_kernels.pad(omega, vel, P, V)
+        curl_kernels.emf(P, V, CURL_SLOPES[self.limiter], Gc)
+        if out is None:
+            out = np.empty_like(omega)
+        curl_kernels.curl_rate(Gc, self.grid.h, out)
+        return out
+
+    def _curl_once(self, omega, vel, dt):
+        if not self._zero_inflow:
+            raise ValueError("VorticityTransport: scheme='curl' takes zero inflow vorticity "
+                             "only (W); a prescribed inflow field needs scheme='waf'")
+        k1, k2, q0 = self._buffers()
+        q0[...] = omega
+        self.curl_rate(q0, vel, k1)
+        np.multiply(k1, dt, out=omega)
+        omega += q0
+        self.curl_rate(omega, vel, k2)
+        k1 += k2
+        k1 *= 0.5 * dt
+        np.add(q0, k1, out=omega)
+
+    def _after_step(self, omega, vel, dt, n) -> None:
         if not np.all(np.isfinite(omega)):
             raise ComponentError("VorticityTransport.step: non-finite vorticity after the step "
                                  f"(dt={dt}, {n} sub-steps, max |v| = {np.max(np.abs(vel))})")
         self._steps += 1
         if self.project_every and self._steps % self.project_every == 0:
             self.project(omega, self.projector(omega))
-        return omega
 
     def project(self, omega: np.ndarray, vel_induced: np.ndarray) -> np.ndarray:
         """Replace omega in place by curl(v) (central differences), v the velocity the

@@ -68,7 +68,7 @@ from components.vtm.solver import (
     VorticitySolver,
     validate_options,
 )
-from components.vtm.transport import LIMITERS
+from components.vtm.transport import LIMITERS, SCHEMES
 from components.vtm.velocity import METHODS, PRECISIONS, FreeSpaceVelocity
 
 #: the rotor disc W must contain: hub at the origin, radius 1 (lengths by R), in the plane z = 0
@@ -98,6 +98,10 @@ class WakeConfig(ExchangeLatticeConfig):
     stretching: str = param("gradient", "", "stretching term of the transport: 'gradient' "
                             "(omega.grad)v or 'conservative' d(omega_j v)/dx_j (see "
                             "docs/wake.md, forward flight)", choices=STRETCHING)
+    transport_scheme: str = param("waf", "", "transport scheme: 'waf' (split WAF advection "
+                                  "with the stretching term around it) or 'curl' (flux-CT curl "
+                                  "form, keeps div omega; docs/wake_transport.md)",
+                                  choices=SCHEMES)
     mu: float = param(0.0, "OmegaR", "advance ratio: free stream (-mu, 0, 0)")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
@@ -229,7 +233,8 @@ class WakeComponent(Component):
                              max_substeps=config.max_substeps,
                              precision=config.velocity_precision,
                              velocity_method=config.velocity_method,
-                             curl_order=config.velocity_curl_order)
+                             curl_order=config.velocity_curl_order,
+                             scheme=config.transport_scheme)
 
     # -- construction ------------------------------------------------------------------------
     def __init__(self, config: WakeConfig | None = None):

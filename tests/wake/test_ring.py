@@ -41,9 +41,12 @@ def saffman_speed(gamma, radius, sigma):
 
 
 # V's configuration (float64, fourth-order curl) and W's transport (float32, second order; the
-# float32 fourth-order solve W used before gave 0.9961, the same as float64)
-@pytest.mark.parametrize("precision,curl_order", [("float64", 4), ("float32", 2)])
-def test_ring_travels_at_saffman_speed(precision, curl_order):
+# float32 fourth-order solve W used before gave 0.9961, the same as float64), and W's transport
+# with the curl-form scheme (components/vtm/_curl_kernels.py)
+@pytest.mark.parametrize("precision,curl_order,scheme", [("float64", 4, "waf"),
+                                                         ("float32", 2, "waf"),
+                                                         ("float32", 2, "curl")])
+def test_ring_travels_at_saffman_speed(precision, curl_order, scheme):
     """Mean speed over one core turnover within 5 % of Saffman's formula (the task's
     tolerance; at R/sigma = 4 the O(sigma^2/R^2) correction is -2 %, numerical diffusion at
     6 cells per sigma another ~1 %). The ring is held in the box by a uniform counter-flow
@@ -62,7 +65,8 @@ def test_ring_travels_at_saffman_speed(precision, curl_order):
     u_s = saffman_speed(GAMMA, R, SIGMA)
     # W's and V's solver (components/vtm/solver.py), their default coupling and stretching
     solver = VorticitySolver(grid, SolverOptions(cfl=0.5, max_substeps=1000,
-                                                 precision=precision, curl_order=curl_order))
+                                                 precision=precision, curl_order=curl_order,
+                                                 scheme=scheme))
 
     def centroid(om):
         wt = (-om[0] * x[1] + om[1] * x[0]) / rs
@@ -74,7 +78,7 @@ def test_ring_travels_at_saffman_speed(precision, curl_order):
     z0 = centroid(omega)
     solver.advance(omega, 0.0, t_end, uniform=(0.0, 0.0, -u_s))
     speed = (centroid(omega) - z0) / t_end + u_s
-    print(f"ring: {precision}, curl order {curl_order}: {speed / u_s:.4f} of Saffman")
+    print(f"ring: {precision}, curl order {curl_order}, {scheme}: {speed / u_s:.4f} of Saffman")
     # measured 0.9961 of Saffman (gradient stretching, extrapolated coupling; 0.9963 with the
     # conservative form, 0.9956 with the old loop that lagged v(omega) by a step)
     assert speed == pytest.approx(u_s, rel=0.05)
