@@ -5,12 +5,14 @@ A prescribed rotor (uniform bound circulation on r in [0.2, 1], C_T from Kutta-J
 C_T = N Gamma (1 - r0^2) / (2 pi)) drives W for ``revs`` revolutions in hover; per revolution
 the script prints the largest |omega| in the grid, the blade-mean inflow at A's probes (t + 1.5 dt,
 A's default probe timing), the disc-plane mean of -v_z (r in [r0, 1], 36 azimuths) and the
-vorticity that has left the box. ``run_hover`` is what tests/wake/test_hover_stationary.py runs
+vorticity that has left the box. ``run_hover`` is what tests/wake/test_bound.py runs
 on a coarse grid; the command line runs any grid, e.g. the h = 0.1 20-revolution run of
 docs/wake.md:
 
     .venv/bin/python -m scenarios.hover_wake --h 0.1 --revs 20
     .venv/bin/python -m scenarios.hover_wake --h 0.2 --revs 20 --old   # the old configuration
+    .venv/bin/python -m scenarios.hover_wake --h 0.1 --stations 20 --ct 0.02 --depth 4.6 \
+        --project 0 --scheme curl            # no projection: the curl-form transport
 """
 
 from __future__ import annotations
@@ -26,14 +28,16 @@ from components.rotor import rigid_blade_points
 from components.wake import WakeComponent, WakeConfig
 
 
-def hover_config(h: float, n_blades: int = 3, n_stations: int = 10, **options) -> WakeConfig:
-    """W on a box x, y in [-1.6, 1.6], z in [-2.6, 0.6] (aligned to h = 0.1 and 0.2), a 0.4 R
-    lattice over it."""
-    n_xy, n_z = round(3.2 / h), round(3.2 / h)
+def hover_config(h: float, n_blades: int = 3, n_stations: int = 10, depth: float = 2.6,
+                 **options) -> WakeConfig:
+    """W on a box x, y in [-1.6, 1.6], z in [-depth, 0.6] (depth a multiple of 0.4, aligned to
+    h = 0.1 and 0.2), a 0.4 R lattice over it."""
+    n_xy, n_z = round(3.2 / h), round((0.6 + depth) / h)
     return WakeConfig(n_blades=n_blades, n_stations=n_stations, grid_x0=-1.6, grid_y0=-1.6,
-                      grid_z0=-2.6, grid_h=h, grid_nx=n_xy, grid_ny=n_xy, grid_nz=n_z,
-                      lattice_origin_x=-1.6, lattice_origin_y=-1.6, lattice_origin_z=-2.6,
-                      lattice_spacing=0.4, lattice_nx=9, lattice_ny=9, lattice_nz=9, **options)
+                      grid_z0=-depth, grid_h=h, grid_nx=n_xy, grid_ny=n_xy, grid_nz=n_z,
+                      lattice_origin_x=-1.6, lattice_origin_y=-1.6, lattice_origin_z=-depth,
+                      lattice_spacing=0.4, lattice_nx=9, lattice_ny=9,
+                      lattice_nz=round((0.6 + depth) / 0.4) + 1, **options)
 
 
 #: the configuration before the bound vortex was in the field (main before issue 10 item 2)
@@ -163,6 +167,9 @@ def main(argv=None) -> None:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="any other WakeConfig field (a Python literal or a string)")
     ap.add_argument("--limiter", default=None)
+    ap.add_argument("--scheme", default=None, help="transport_scheme ('curl' also sets "
+                    "deposit_kernel='solenoidal' unless --kernel is given)")
+    ap.add_argument("--depth", type=float, default=2.6, help="box bottom below the disc (R)")
     ap.add_argument("--measure", action="store_true", help="after the run, print measure()")
     a = ap.parse_args(argv)
     opts = dict(OLD) if a.old else {}
@@ -175,6 +182,10 @@ def main(argv=None) -> None:
     for name in ("coupling", "limiter"):
         if getattr(a, name) is not None:
             opts[name] = getattr(a, name)
+    if a.scheme is not None:
+        opts["transport_scheme"] = a.scheme
+        if a.scheme == "curl" and a.kernel is None:
+            opts["deposit_kernel"] = "solenoidal"
     for item in a.set:
         name, _, value = item.partition("=")
         try:
@@ -183,8 +194,10 @@ def main(argv=None) -> None:
             opts[name] = value
     if a.no_bound:
         opts["bound_in_field"] = False
-    print(f"hover, h = {a.h}, {a.stations} stations, {a.steps} steps/rev, options {opts}")
-    res = run_hover(hover_config(a.h, n_stations=a.stations, **opts), a.revs, a.steps,
+    print(f"hover, h = {a.h}, {a.stations} stations, {a.steps} steps/rev, box bottom "
+          f"{a.depth} R below the disc, options {opts}")
+    res = run_hover(hover_config(a.h, n_stations=a.stations, depth=a.depth, **opts), a.revs,
+                    a.steps,
                     ct=a.ct, verbose=True)
     late = slice(min(7, a.revs - 1), a.revs)
     for key in ("probe", "disc"):

@@ -182,3 +182,26 @@ def test_hover_wake_stays_bounded_and_stationary(project_interval):
           f"kappa {res['probe'][7:].mean() / res['v_i']:.3f}")
     assert late <= 1.5 * early
     assert dev["probe"] < 0.02 and dev["disc"] < 0.02
+
+
+def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
+    # Issue 10 item 2: the hub-vortex bursts must stay away by the physics, not by the periodic
+    # projection. The grid where they appear (h = 0.1, 20 stations; C_T = 0.02 as above) and a
+    # box whose bottom is 4.6 R below the disc (in the 2.6 R box the wake's exit leaves a
+    # transient: disc inflow 2.1 % off from revolution 8), no projection. With the split WAF
+    # transport this bursts (max|omega| 127 late against 4.9 early, the planar circulation of
+    # the hub vortex 11x the rotor's 3 Gamma; docs/wake.md "Projection"); the curl-form scheme
+    # keeps div_c omega where the solenoidal deposit leaves it, which the gradient stretching
+    # does not. Expected: max|omega| over revolutions 8-20 at most 1.5 times revolutions 1-7's,
+    # each revolution's inflow within 2 % of the mean of revolutions 8-20 (the issue's test).
+    # Measured: 4.84 / 4.92; probe 1.68 %, disc 1.47 %; kappa 1.097.
+    cfg = hover_config(0.1, n_stations=20, depth=4.6, project_interval=0.0,
+                       transport_scheme="curl", deposit_kernel="solenoidal")
+    res = run_hover(cfg, revs=20, ct=0.02)
+    early, late = res["max_omega"][:7].max(), res["max_omega"][7:].max()
+    dev = {k: np.abs(res[k][7:] / res[k][7:].mean() - 1).max() for k in ("probe", "disc")}
+    print(f"curl scheme, no projection, h = 0.1: max|omega| late {late:.3f} early {early:.3f}; "
+          f"inflow deviation probe {dev['probe']:.4f} disc {dev['disc']:.4f}; "
+          f"kappa {res['probe'][7:].mean() / res['v_i']:.3f}; {res['seconds']:.0f} s")
+    assert late <= 1.5 * early
+    assert dev["probe"] < 0.02 and dev["disc"] < 0.02
