@@ -50,14 +50,14 @@ def _master(case, graph_conns, nodes):
     return Master(nodes, graph_conns, case.dt, case.spr, controls=ctrl, replays=replays)
 
 
-def warmed_master(cfg, which: str, warmup: float):
-    """(case, master, node names) of one configuration at mu = MU, positive vortex, after
+def warmed_master(cfg, which: str, warmup: float, mu: float = MU):
+    """(case, master, node names) of one configuration at ``mu``, positive vortex, after
     ``warmup`` revolutions: 'trim' (A + W) or 'level0' .. 'level3'."""
     from orchestrator.graph import load_graph
     from orchestrator.protocol import Case
 
     g = load_graph("level2" if which == "trim" else which)
-    case = Case(cfg, g, MU, "positive")
+    case = Case(cfg, g, mu, "positive")
     gg = g.trim_graph() if which == "trim" else g
     conns = gg.resolve()
     needed = case._needed(conns) if which != "trim" else set(gg.nodes)
