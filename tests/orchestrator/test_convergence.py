@@ -178,7 +178,8 @@ def scenario_toml(doc: dict, variants: list[dict]) -> str:
 
 
 def test_the_bundled_convergence_scenarios_load():
-    for name, n_cases in (("convergence_quick", 20), ("convergence", 20)):
+    for name, n_cases in (("convergence_quick", 20), ("convergence", 20),
+                          ("convergence_near", 20)):
         s = load_scenario(ROOT / "scenarios" / f"{name}.toml")
         assert len(s.cases) == n_cases, name
         assert {c.level for c in s.cases} == {0, 1}
@@ -187,7 +188,7 @@ def test_the_bundled_convergence_scenarios_load():
         boxes = {}
         for c in s.cases:
             w = c.resolved["params"]["W"]
-            if "D2" not in c.axes["variant"]:
+            if not {"D1", "D2"} & set(c.axes["variant"].split("_")):
                 boxes.setdefault(w["grid_h"], (w["grid_x0"], w["grid_nx"] * w["grid_h"],
                                                w["grid_y0"], w["grid_ny"] * w["grid_h"],
                                                w["grid_z0"], w["grid_nz"] * w["grid_h"]))
