@@ -83,49 +83,56 @@ def pad(omega, vel, P, V):
 
 
 @njit(cache=True)
+def _face_flux(P, V, lim, d, i, F):
+    """F[a, b, c]: the flux of omega_i through the face normal to d on the low side of Gc cell
+    (a, b, c) (one more face than cells along d), u_d q_i - w_d v_i (module docstring)."""
+    n0, n1, n2 = F.shape[0], F.shape[1], F.shape[2]
+    di = 1 if d == 0 else 0
+    dj = 1 if d == 1 else 0
+    dk = 1 if d == 2 else 0
+    for a in range(n0):
+        for b in range(n1):
+            # padded index of the face's low cell: Gc index - 1 along d, + G - 1
+            x0 = a + G - 1 - di
+            y0 = b + G - 1 - dj
+            for c in range(n2):
+                z0 = c + G - 1 - dk
+                x1 = x0 + di
+                y1 = y0 + dj
+                z1 = z0 + dk
+                u = 0.5 * (V[d, x0, y0, z0] + V[d, x1, y1, z1])
+                q0 = P[i, x0, y0, z0]
+                q1 = P[i, x1, y1, z1]
+                if u >= 0.0:
+                    q = q0 + 0.5 * _slope(q0 - P[i, x0 - di, y0 - dj, z0 - dk], q1 - q0, lim)
+                else:
+                    q = q1 - 0.5 * _slope(q1 - q0, P[i, x1 + di, y1 + dj, z1 + dk] - q1, lim)
+                wd = 0.5 * (P[d, x0, y0, z0] + P[d, x1, y1, z1])
+                vi = 0.5 * (V[i, x0, y0, z0] + V[i, x1, y1, z1])
+                F[a, b, c] = u * q - wd * vi
+
+
+@njit(cache=True)
 def emf(P, V, lim, Gc):
     """Gc (3, nx + 2, ny + 2, nz + 2): G = v x omega in every cell and its first ghost layer, as
     the mean of the four upwind face fluxes that carry each component (module docstring)."""
     n0, n1, n2 = Gc.shape[1], Gc.shape[2], Gc.shape[3]
     Gc[:] = 0.0
     for d in range(3):
+        F = np.empty((n0 + (d == 0), n1 + (d == 1), n2 + (d == 2)))
         for i in range(3):
             if i == d:
                 continue
             k = 3 - d - i
-            sign = 1.0 if (i - d) % 3 == 1 else -1.0
+            f = 0.25 if (i - d) % 3 == 1 else -0.25   # F_di = eps_dik G_k
+            _face_flux(P, V, lim, d, i, F)
             di = 1 if d == 0 else 0
             dj = 1 if d == 1 else 0
             dk = 1 if d == 2 else 0
-            # faces between padded cells (x, x + e_d) with x in G's cells shifted by -e_d..0:
-            # face f sits between Gc cells f - e_d and f (Gc index), i.e. padded G - 1 + ...
-            for a in range(n0 + di):
-                for b in range(n1 + dj):
-                    for c in range(n2 + dk):
-                        # left cell (padded index) of the face
-                        x0 = a + G - 1 - di
-                        y0 = b + G - 1 - dj
-                        z0 = c + G - 1 - dk
-                        x1, y1, z1 = x0 + di, y0 + dj, z0 + dk
-                        u = 0.5 * (V[d, x0, y0, z0] + V[d, x1, y1, z1])
-                        if u >= 0.0:
-                            qm = P[i, x0 - di, y0 - dj, z0 - dk]
-                            q0 = P[i, x0, y0, z0]
-                            qp = P[i, x1, y1, z1]
-                            q = q0 + 0.5 * _slope(q0 - qm, qp - q0, lim)
-                        else:
-                            q0 = P[i, x0, y0, z0]
-                            q1 = P[i, x1, y1, z1]
-                            q2 = P[i, x1 + di, y1 + dj, z1 + dk]
-                            q = q1 - 0.5 * _slope(q1 - q0, q2 - q1, lim)
-                        wd = 0.5 * (P[d, x0, y0, z0] + P[d, x1, y1, z1])
-                        vi = 0.5 * (V[i, x0, y0, z0] + V[i, x1, y1, z1])
-                        f = 0.25 * sign * (u * q - wd * vi)
-                        # the face's two cells in Gc indices: (a - di, ..) and (a, ..)
-                        if a - di >= 0 and b - dj >= 0 and c - dk >= 0:
-                            Gc[k, a - di, b - dj, c - dk] += f
-                        if a < n0 and b < n1 and c < n2:
-                            Gc[k, a, b, c] += f
+            for a in range(n0):
+                for b in range(n1):
+                    for c in range(n2):
+                        Gc[k, a, b, c] += f * (F[a, b, c] + F[a + di, b + dj, c + dk])
 
 
 @njit(cache=True)
