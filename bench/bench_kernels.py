@@ -148,6 +148,10 @@ def transport_rows(name, grid, omega, vel, parallel: bool, repeat: int) -> list[
                                           lambda: [f_out(q, vel, 1e-30, out) for _ in range(5)])
     kernels["advect step (5 sweeps), /5"] = (lambda: tr._advect_once(q, vel, dt),
                                              lambda: [f_in(q, vel[0], 1e-30) for _ in range(5)])
+    if not parallel:  # the curl scheme's kernels are serial
+        curl = VorticityTransport(grid, "superbee", 0.5, "zero", parallel=False, scheme="curl")
+        kernels["curl rate (flux-CT)"] = (lambda: curl.curl_rate(q, vel, out),
+                                          lambda: f_out(q, vel, 1e-30, out))
     clock = time.perf_counter if parallel else time.thread_time
     rows = []
     for kname, (fk, ff) in kernels.items():
