@@ -5,7 +5,9 @@ name (``os.replace`` is atomic on POSIX), so a reader sees either the old file o
 one, never half of it. A case is committed the same way as a folder: its files are written into
 ``.tmp-<key>-<pid>/`` and the folder is renamed to ``<name>-<key>/`` only when the last file is
 complete; ``status.json`` inside it says whether it is done, failed or incomplete. Anything
-under a ``.tmp-`` name is never trusted and is removed by the next sweep.
+under a ``.tmp-`` name is never trusted and is removed by the next sweep. One sweep writes to
+a folder at a time (``folder_lock``): a second one would take the first one's staging folders
+for stale and remove them under its running cases.
 
 Layout of a sweep folder::
 
@@ -15,6 +17,7 @@ Layout of a sweep folder::
     <name>-<key>/case.json       resolved configuration, trim, summary row (done cases)
     <name>-<key>/history.csv     time history (done cases)
     .progress/<key>.json         revolutions done of a running case
+    .lock                        held by the sweep writing to the folder (folder_lock)
     trims/<trim key>.pkl         trimmed states (TrimStore; ``--trims`` puts them elsewhere)
 """
 
@@ -29,6 +32,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from orchestrator.errors import UsageError
 
 
 def _json_default(o):
@@ -170,3 +175,34 @@ class TrimStore:
             tmp.write_bytes(pickle.dumps({"key": key, "trimmed": trimmed},
                                          protocol=pickle.HIGHEST_PROTOCOL))
         return p
+
+
+@contextlib.contextmanager
+def folder_lock(root: Path):
+    """Hold ``root/.lock`` (an exclusive advisory lock, released when the process ends however
+    it ends) for the duration; UsageError if another process holds it."""
+    root.mkdir(parents=True, exist_ok=True)
+    path = root / ".lock"
+    with open(path, "a+") as f:
+        try:
+            import fcntl
+        except ImportError:  # no advisory locks on this platform: nothing to hold
+            yield
+            return
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise UsageError(f"{str(root)!r}: {holder} is writing to this sweep folder; wait "
+                             "for it to end, or give this sweep another --out (sweeps can share "
+                             "their trims with --trims)") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"sweep pid {os.getpid()}\n")
+        f.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+

@@ -61,7 +61,14 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import UsageError
-from orchestrator.store import CaseStore, TrimStore, atomic_path, atomic_write_json, read_json
+from orchestrator.store import (
+    CaseStore,
+    TrimStore,
+    atomic_path,
+    atomic_write_json,
+    folder_lock,
+    read_json,
+)
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 #: tables a [sweep] axis may name ("table.key")
@@ -734,7 +741,11 @@ def run_sweep(scen: Scenario, root: Path, workers: int = 2, scheduler: str | Non
     ``workers = 0`` runs the groups one after another in this process (no Dask). ``trims``: the
     folder of stored trims (store.TrimStore; default ``root / "trims"``), read before a group
     trims and written after."""
-    root.mkdir(parents=True, exist_ok=True)
+    with folder_lock(root):
+        return _run_sweep_locked(scen, root, workers, scheduler, progress, echo, trims)
+
+
+def _run_sweep_locked(scen, root, workers, scheduler, progress, echo, trims):
     store = CaseStore(root)
     store.clean_stale()
     (root / ".stop").unlink(missing_ok=True)

@@ -267,6 +267,35 @@ def test_dry_run_counts_the_stored_trims(tmp_path, capsys):
     assert f"2 of the 2 trims stored in {out / 'trims'}" in capsys.readouterr().out
 
 
+def test_a_second_sweep_into_a_running_sweeps_folder_is_refused_and_changes_nothing(tmp_path,
+                                                                                   capsys):
+    # A sweep removes the staging folders it finds as stale (an interrupted writer's); a second
+    # sweep started into the folder of one still running would remove the running cases'
+    # staging folders (their results then fail to commit after the whole run) and replace its
+    # run.json. So the folder is locked while a sweep writes to it.
+    from orchestrator.store import folder_lock
+
+    doc = copy.deepcopy(TOY)
+    doc["cases"]["levels"] = [2]
+    scen = _write(tmp_path, doc)
+    out = tmp_path / "out"
+    out.mkdir()
+    staging = out / ".tmp-0123456789abcdef-999-running"
+    staging.mkdir()
+    (staging / "history.csv").write_text("t\n")
+    (out / "run.json").write_text('{"cases": "of the running sweep"}')
+    with folder_lock(out):   # the running sweep
+        assert main(["sweep", str(scen), "--out", str(out), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert f"sweep pid {os.getpid()} is writing to this sweep folder" in err
+    assert "another --out" in err
+    assert (staging / "history.csv").read_text() == "t\n"
+    assert (out / "run.json").read_text() == '{"cases": "of the running sweep"}'
+    # once it has ended, a sweep runs there and clears what it left
+    assert main(["sweep", str(scen), "--out", str(out), "--workers", "0"]) == 0
+    assert not staging.exists()
+
+
 def test_sigint_stops_after_the_current_step_and_marks_the_case_incomplete(tmp_path):
     doc = copy.deepcopy(TOY)
     doc["cases"]["levels"] = [2]
