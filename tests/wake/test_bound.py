@@ -189,12 +189,16 @@ def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
     # projection. The grid where they appear (h = 0.1, 20 stations; C_T = 0.02 as above) and a
     # box whose bottom is 4.6 R below the disc (in the 2.6 R box the wake's exit leaves a
     # transient: disc inflow 2.1 % off from revolution 8), no projection. With the split WAF
-    # transport this bursts (max|omega| 127 late against 4.9 early, the planar circulation of
-    # the hub vortex 11x the rotor's 3 Gamma; docs/wake.md "Projection"); the curl-form scheme
-    # keeps div_c omega where the solenoidal deposit leaves it, which the gradient stretching
-    # does not. Expected: max|omega| over revolutions 8-20 at most 1.5 times revolutions 1-7's,
-    # each revolution's inflow within 2 % of the mean of revolutions 8-20 (the issue's test).
-    # Measured: 4.84 / 4.92; probe 1.68 %, disc 1.47 %; kappa 1.097.
+    # transport this bursts (max|omega| 229 over revolutions 8-20 and 151 over 1-7 in this
+    # box, 127 in the 2.6 R one, the planar circulation of the hub vortex 11x the rotor's
+    # 3 Gamma; docs/wake.md "The bursts"); the curl-form scheme keeps div_c omega where the
+    # solenoidal deposit leaves it, which the gradient stretching does not. Expected: max|omega|
+    # over revolutions 8-20 at most 1.5 times revolutions 1-7's, and below 3 Gamma / h^2 (a
+    # cell holds at most the circulation of the vortices through it, and the strongest is the
+    # hub vortex, the three blades' root vortices together: stretching does not change a
+    # vortex's circulation); each revolution's inflow within 2 % of the mean of revolutions
+    # 8-20 (the issue's test). Measured: 4.84 / 4.92 (3 Gamma / h^2 = 13.1); probe 1.68 %,
+    # disc 1.47 %; kappa 1.097.
     cfg = hover_config(0.1, n_stations=20, depth=4.6, project_interval=0.0,
                        transport_scheme="curl", deposit_kernel="solenoidal")
     res = run_hover(cfg, revs=20, ct=0.02)
@@ -203,5 +207,7 @@ def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
     print(f"curl scheme, no projection, h = 0.1: max|omega| late {late:.3f} early {early:.3f}; "
           f"inflow deviation probe {dev['probe']:.4f} disc {dev['disc']:.4f}; "
           f"kappa {res['probe'][7:].mean() / res['v_i']:.3f}; {res['seconds']:.0f} s")
+    gamma = 2.0 * math.pi * 0.02 / (3 * (1.0 - 0.2 ** 2))   # run_hover's blade circulation
     assert late <= 1.5 * early
+    assert late < 3.0 * gamma / 0.1 ** 2
     assert dev["probe"] < 0.02 and dev["disc"] < 0.02
