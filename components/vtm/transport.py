@@ -195,7 +195,9 @@ class VorticityTransport:
         g = self.grid
         nx, ny, nz = g.shape
         glo, ghi = [], []
-        self._zero_inflow = isinstance(boundary, str)
+        if self.scheme == "curl" and not isinstance(boundary, str):
+            raise ValueError("VorticityTransport: scheme='curl' takes zero inflow vorticity "
+                             "only (W); a prescribed inflow field needs scheme='waf'")
         if isinstance(boundary, str):
             if boundary != "zero":
                 raise ValueError(f"VorticityTransport.set_boundary: boundary={boundary!r}; "
@@ -372,19 +374,27 @@ class VorticityTransport:
                       else waf_kernels.stretch_heun_active_serial)
             kernel(omega, vel, self.grid.h, conservative, dt, self._zlo, self._zhi, q0, k1, k2)
             return
+        if not self.parallel:
+            self._heun(omega, vel, dt, self.stretch_rate)
+            return
         q0[...] = omega
         self.stretch_rate(q0, vel, k1)
-        if self.parallel:
-            waf_kernels.axpy_into(omega, dt, k1, q0)
-            self.stretch_rate(omega, vel, k2)
-            waf_kernels.heun_finish(omega, q0, k1, k2, dt)
-        else:
-            np.multiply(k1, dt, out=omega)
-            omega += q0
-            self.stretch_rate(omega, vel, k2)
-            k1 += k2
-            k1 *= 0.5 * dt
-            np.add(q0, k1, out=omega)
+        waf_kernels.axpy_into(omega, dt, k1, q0)
+        self.stretch_rate(omega, vel, k2)
+        waf_kernels.heun_finish(omega, q0, k1, k2, dt)
+
+    def _heun(self, omega, vel, dt, rate) -> None:
+        """Heun's step of d(omega)/dt = rate(omega, vel, out), vel frozen, in place (numpy, one
+        thread; the buffers hold the stages)."""
+        k1, k2, q0 = self._buffers()
+        q0[...] = omega
+        rate(q0, vel, k1)
+        np.multiply(k1, dt, out=omega)
+        omega += q0
+        rate(omega, vel, k2)
+        k1 += k2
+        k1 *= 0.5 * dt
+        np.add(q0, k1, out=omega)
 
     def advect(self, omega: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """Advance d(omega)/dt + div(v omega) = 0 over dt in place (sub-stepped to the CFL
@@ -424,7 +434,7 @@ class VorticityTransport:
             for s in range(n):
                 if source is not None and s == n // 2:
                     omega += source
-                self._curl_once(omega, vel, h)
+                self._heun(omega, vel, h, self.curl_rate)
             self._after_step(omega, vel, dt, n)
             return omega
         self._find_active(omega)
@@ -452,19 +462,6 @@ class VorticityTransport:
         curl_kernels.curl_rate(Gc, self.grid.h, out)
         return out
 
-    def _curl_once(self, omega, vel, dt):
-        if not self._zero_inflow:
-            raise ValueError("VorticityTransport: scheme='curl' takes zero inflow vorticity "
-                             "only (W); a prescribed inflow field needs scheme='waf'")
-        k1, k2, q0 = self._buffers()
-        q0[...] = omega
-        self.curl_rate(q0, vel, k1)
-        np.multiply(k1, dt, out=omega)
-        omega += q0
-        self.curl_rate(omega, vel, k2)
-        k1 += k2
-        k1 *= 0.5 * dt
-        np.add(q0, k1, out=omega)
 
     def _after_step(self, omega, vel, dt, n) -> None:
         if not np.all(np.isfinite(omega)):

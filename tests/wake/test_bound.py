@@ -159,6 +159,18 @@ def test_transport_velocity_has_zero_face_divergence():
     assert d4 > 1e-3
 
 
+def _hover_20_revolutions(cfg, label: str):
+    """run_hover at C_T = 0.02 for 20 revolutions: the largest |omega| of revolutions 1-7 and
+    of 8-20, and each inflow's largest deviation over 8-20 from its mean there."""
+    res = run_hover(cfg, revs=20, ct=0.02)
+    early, late = res["max_omega"][:7].max(), res["max_omega"][7:].max()
+    dev = {k: np.abs(res[k][7:] / res[k][7:].mean() - 1).max() for k in ("probe", "disc")}
+    print(f"{label}: max|omega| late {late:.3f} early {early:.3f}; inflow deviation probe "
+          f"{dev['probe']:.4f} disc {dev['disc']:.4f}; kappa "
+          f"{res['probe'][7:].mean() / res['v_i']:.3f}; {res['seconds']:.0f} s")
+    return early, late, dev
+
+
 @pytest.mark.parametrize("project_interval", [math.pi, 0.0])
 def test_hover_wake_stays_bounded_and_stationary(project_interval):
     # Prescribed hover rotor (3 blades, uniform Gamma on r in [0.2, 1], C_T = 0.02 so that the
@@ -174,12 +186,7 @@ def test_hover_wake_stays_bounded_and_stationary(project_interval):
     # Measured: projection pi: max 1.01 / 1.02 (late / early), inflow within 1.7 %;
     # none: 2.90 / 3.15, within 0.5 %.
     cfg = hover_config(0.2, n_stations=10, project_interval=project_interval)
-    res = run_hover(cfg, revs=20, ct=0.02)
-    early, late = res["max_omega"][:7].max(), res["max_omega"][7:].max()
-    dev = {k: np.abs(res[k][7:] / res[k][7:].mean() - 1).max() for k in ("probe", "disc")}
-    print(f"projection {project_interval:.3g}: max|omega| late {late:.3f} early {early:.3f}; "
-          f"inflow deviation probe {dev['probe']:.4f} disc {dev['disc']:.4f}; "
-          f"kappa {res['probe'][7:].mean() / res['v_i']:.3f}")
+    early, late, dev = _hover_20_revolutions(cfg, f"projection {project_interval:.3g}")
     assert late <= 1.5 * early
     assert dev["probe"] < 0.02 and dev["disc"] < 0.02
 
@@ -201,12 +208,7 @@ def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
     # disc 1.47 %; kappa 1.097.
     cfg = hover_config(0.1, n_stations=20, depth=4.6, project_interval=0.0,
                        transport_scheme="curl", deposit_kernel="solenoidal")
-    res = run_hover(cfg, revs=20, ct=0.02)
-    early, late = res["max_omega"][:7].max(), res["max_omega"][7:].max()
-    dev = {k: np.abs(res[k][7:] / res[k][7:].mean() - 1).max() for k in ("probe", "disc")}
-    print(f"curl scheme, no projection, h = 0.1: max|omega| late {late:.3f} early {early:.3f}; "
-          f"inflow deviation probe {dev['probe']:.4f} disc {dev['disc']:.4f}; "
-          f"kappa {res['probe'][7:].mean() / res['v_i']:.3f}; {res['seconds']:.0f} s")
+    early, late, dev = _hover_20_revolutions(cfg, "curl scheme, no projection, h = 0.1")
     gamma = 2.0 * math.pi * 0.02 / (3 * (1.0 - 0.2 ** 2))   # run_hover's blade circulation
     assert late <= 1.5 * early
     assert late < 3.0 * gamma / 0.1 ** 2

@@ -79,7 +79,6 @@ def test_curl_scheme_refuses_what_it_cannot_keep_solenoidal():
         validate_options(SolverOptions(scheme="upwind"))
     with pytest.raises(ValueError, match="limiter='none' has no slope form"):
         VorticityTransport(Grid((0.0, 0.0, 0.0), 0.1, (8, 8, 8)), "none", scheme="curl")
-    t = VorticityTransport(Grid((0.0, 0.0, 0.0), 0.1, (8, 8, 8)), scheme="curl",
-                           boundary=np.zeros((3, 12, 12, 12)))
     with pytest.raises(ValueError, match="zero inflow vorticity only"):
-        t.step(np.zeros((3, 8, 8, 8)), np.ones((3, 8, 8, 8)), 0.01)
+        VorticityTransport(Grid((0.0, 0.0, 0.0), 0.1, (8, 8, 8)), scheme="curl",
+                           boundary=np.zeros((3, 12, 12, 12)))
