@@ -299,7 +299,9 @@ def _deposit_solenoidal_kernel(omega, ox, oy, oz, h, a, b, gam, max_len, stats):
 
 
 #: deposition kernels by name (see deposit_filaments)
-KERNELS = ("solenoidal", "cic")
+#: deposit kernels: "solenoidal" and "cic" on the cell-centred field; "staggered", the exact
+#: box x hat x hat line integral on face-centred vorticity (components/vtm/staggered.py)
+KERNELS = ("solenoidal", "cic", "staggered")
 
 
 @dataclass
@@ -338,8 +340,10 @@ def deposit_filaments(omega: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarra
     max_piece: largest piece length in cells (pieces are deposited at their midpoints); must be
     at most 0.5 for a continuous line.
     kernel: "solenoidal" (default; central-difference divergence-free along the filament, see
-    _deposit_solenoidal_kernel) or "cic" (plain trilinear weights on 8 cells, whose discrete
-    divergence along an oblique or curved filament is O(|omega| / h)).
+    _deposit_solenoidal_kernel), "cic" (plain trilinear weights on 8 cells, whose discrete
+    divergence along an oblique or curved filament is O(|omega| / h)) or "staggered" (omega a
+    StaggeredVorticity, or a cell field that receives the cell average of a staggered deposit;
+    max_piece does not apply: the line integral is exact).
     """
     if kernel not in KERNELS:
         raise ValueError(f"Wake.deposit_filaments: kernel={kernel!r} is not one of "
@@ -347,6 +351,8 @@ def deposit_filaments(omega: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarra
     if not (0.0 < max_piece <= 0.5):
         raise ValueError(f"Wake.deposit_filaments: max_piece={max_piece!r} must be in (0, 0.5] "
                          "cells so that a deposited line has no gaps")
+    if kernel == "staggered":
+        return _deposit_staggered(omega, grid, a, b, gamma)
     if omega.shape != (3, *grid.shape) or omega.dtype != np.float64:
         raise ValueError(f"Wake.deposit_filaments: omega has shape {omega.shape} and dtype "
                          f"{omega.dtype}, expected (3, {grid.shape}) float64")
@@ -360,6 +366,29 @@ def deposit_filaments(omega: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarra
     ox, oy, oz = grid.origin
     fn = _deposit_solenoidal_kernel if kernel == "solenoidal" else _deposit_kernel
     fn(omega, ox, oy, oz, grid.h, a, b, g, max_piece * grid.h, stats)
+    return DepositStats(stats[:3].copy(), float(stats[3]), float(stats[4]))
+
+
+def _deposit_staggered(omega, grid: Grid, a, b, gamma) -> DepositStats:
+    from components.vtm.staggered import StaggeredVorticity
+    if isinstance(omega, StaggeredVorticity):
+        if omega.grid != grid:
+            raise ValueError("Wake.deposit_filaments: the StaggeredVorticity is on another grid")
+        target = omega
+    else:
+        if omega.shape != (3, *grid.shape) or omega.dtype != np.float64:
+            raise ValueError(f"Wake.deposit_filaments: omega has shape {omega.shape} and dtype "
+                             f"{omega.dtype}, expected (3, {grid.shape}) float64")
+        target = StaggeredVorticity(grid)
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+    g = np.asarray(gamma, dtype=np.float64).ravel()
+    if not (a.shape == b.shape and a.shape[0] == g.shape[0]):
+        raise ValueError(f"Wake.deposit_filaments: a {a.shape}, b {b.shape} and gamma {g.shape} "
+                         "do not describe the same number of filaments")
+    stats = target.deposit(a, b, g)
+    if target is not omega:
+        omega += target.cells()
     return DepositStats(stats[:3].copy(), float(stats[3]), float(stats[4]))
 
 

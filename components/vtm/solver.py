@@ -40,6 +40,7 @@ import numpy as np
 from components.common.component import ComponentError
 from components.vtm.deposition import KERNELS
 from components.vtm.grid import Grid
+from components.vtm.staggered import StaggeredVorticity
 from components.vtm.transport import LIMITERS, SCHEMES, VorticityTransport
 from components.vtm.velocity import DIFFERENCE_ORDERS, METHODS, PRECISIONS, FreeSpaceVelocity
 
@@ -71,7 +72,9 @@ class SolverOptions:
     #: |div v| h/|v| of a few per cent on a deposited wake (docs/wake.md "Velocity")
     curl_order: int = 4
     #: transport scheme (components.vtm.transport.SCHEMES): "waf" (split WAF advection, the
-    #: stretching form above around it) or "curl" (flux-CT curl form; ignores ``stretching``)
+    #: stretching form above around it), "curl" (flux-CT curl form; ignores ``stretching``) or
+    #: "staggered" (face-centred omega, constrained transport; ignores ``stretching``; the
+    #: solver then holds the face field and omega is its cell average)
     scheme: str = "waf"
 
 
@@ -112,6 +115,18 @@ def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
                          f"{list(DIFFERENCE_ORDERS)}")
     if o.scheme not in SCHEMES:
         raise ValueError(f"{who}: scheme={o.scheme!r} is not one of {list(SCHEMES)}")
+    if o.scheme == "staggered" and o.source not in ("none", "deposit:staggered"):
+        raise ValueError(f"{who}: scheme='staggered' with source={o.source!r}: the face field "
+                         "takes the staggered deposit only (deposit_kernel='staggered'), and zero "
+                         "inflow only (not V's perturbation)")
+    if o.source == "deposit:staggered" and o.scheme != "staggered":
+        raise ValueError(f"{who}: deposit_kernel='staggered' needs transport_scheme='staggered' "
+                         f"(scheme={o.scheme!r} transports a cell-centred field)")
+    if o.scheme == "staggered" and o.project_interval > 0.0:
+        raise ValueError(f"{who}: project_interval={o.project_interval!r} with "
+                         "scheme='staggered': the face field keeps its compact divergence for "
+                         "good (free + bound vortex have none), and the projection would filter "
+                         "it at the grid scale; use project_interval=0")
     if o.scheme == "curl" and o.source not in ("none", "deposit:solenoidal"):
         raise ValueError(f"{who}: scheme='curl' with source={o.source!r}: the curl scheme keeps "
                          "the central divergence of omega, so it needs a deposit whose "
@@ -166,12 +181,17 @@ class VorticitySolver:
             difference_order=4 if self._curl_from_psi else options.curl_order)
         self._accurate: FreeSpaceVelocity | None = None
         self._proj64: FreeSpaceVelocity | None = None
+        #: scheme "staggered": the face vorticity, the state; the omega the caller holds is
+        #: its cell average, rewritten after every change
+        self.faces = StaggeredVorticity(grid) if options.scheme == "staggered" else None
         self.reset(0.0)
 
     def reset(self, t0: float) -> None:
         """Forget the history: no previous sub-step, the next projection one interval on."""
         self._v_prev: np.ndarray | None = None
         self._h_prev = 0.0
+        if self.faces is not None:
+            self.faces.zero()
         self._bound = None
         self.next_project = float(t0) + self.options.project_interval
         #: integral of |omega| dV carried out through the grid's faces since reset
@@ -246,6 +266,11 @@ class VorticitySolver:
         o = self.options
         u = None if uniform is None else np.asarray(uniform, dtype=float)[:, None, None, None]
         carry = _Carrier(u, external, background, t)
+        field = self.faces
+        if field is not None and not np.array_equal(omega, field.cells()):
+            raise ComponentError(f"{self.who}: omega is not the cell average of the solver's "
+                                 "face field: with scheme='staggered' the face field is the "
+                                 "state (set it through set_state), omega only its image")
         n_sub, e0 = 0, 0.0
         self._bound = bound
         v_n = self._total(omega, 0.0) if v_induced is None else v_induced
@@ -260,10 +285,10 @@ class VorticitySolver:
                     f"{o.max_substeps}")
             last = m == 1
             e1 = dt if last else e0 + remaining / m
-            v_mid = self._mid_velocity(omega, v_n, e0, e1, carry, hook)
+            v_mid = self._mid_velocity(omega, v_n, e0, e1, carry, hook, field)
             vel = carry(v_mid, 0.5 * (e0 + e1))
             self.outflow_abs += (e1 - e0) * boundary_outflow(omega, vel, self.grid.h)
-            self._substep(omega, e0, e1, v_mid, carry, hook, False, vel)
+            self._substep(omega, e0, e1, v_mid, carry, hook, False, vel, field)
             self._v_prev, self._h_prev = v_n, e1 - e0
             e0 = e1
             n_sub += 1
@@ -291,13 +316,14 @@ class VorticitySolver:
                 self.next_project += o.project_interval
         return omega, n_sub
 
-    def _mid_velocity(self, omega, v_n, e0, e1, carry, hook) -> np.ndarray:
+    def _mid_velocity(self, omega, v_n, e0, e1, carry, hook, field=None) -> np.ndarray:
         """v(omega) at mid-sub-step (module docstring)."""
         h = e1 - e0
         if self.options.coupling == "extrapolated" and self._v_prev is not None:
             return v_n + (0.5 * h / self._h_prev) * (v_n - self._v_prev)
         half = omega.copy()
-        self._substep(half, e0, e0 + 0.5 * h, v_n, carry, hook, True)
+        self._substep(half, e0, e0 + 0.5 * h, v_n, carry, hook, True, None,
+                      None if field is None else field.copy())
         return self._total(half, e0 + 0.5 * h)
 
     def _projection_velocity(self, omega: np.ndarray) -> np.ndarray:
@@ -317,24 +343,34 @@ class VorticitySolver:
         """v(omega + bound(e)) (advance's ``bound``; v(omega) without it)."""
         return self.induced(omega, None if self._bound is None else self._bound(e))
 
-    def _substep(self, omega, e0, e1, v_ind, carry, hook, trial, vel=None) -> None:
+    def _substep(self, omega, e0, e1, v_ind, carry, hook, trial, vel=None,
+                 field=None) -> None:
         """S(h/2) T(h) S(h/2), the transport with v_ind + the carrier at mid-sub-step frozen
-        (vel, if the caller has it)."""
+        (vel, if the caller has it). field: scheme "staggered"'s face vorticity, which the
+        source and the transport act on; omega becomes its cell average."""
         em = 0.5 * (e0 + e1)
         u_prime = None
         if hook is not None and hook.needs_velocity:
             u_prime = v_ind if carry.external is None else v_ind + carry.external
+        target = omega if field is None else field
         if hook is not None:
-            hook.add(omega, e0, em, u_prime, "before", trial)
-        self.transport.step(omega, carry(v_ind, em) if vel is None else vel, e1 - e0)
+            hook.add(target, e0, em, u_prime, "before", trial)
+        vel = carry(v_ind, em) if vel is None else vel
+        if field is None:
+            self.transport.step(omega, vel, e1 - e0)
+        else:
+            self.transport.step_staggered(field, vel, e1 - e0)
         if hook is not None:
-            hook.add(omega, em, e1, u_prime, "after", trial)
+            hook.add(target, em, e1, u_prime, "after", trial)
+        if field is not None:
+            field.cells(out=omega)
 
     # -- state ---------------------------------------------------------------------------------
     def get_state(self) -> dict:
         return {"next_project": self.next_project, "h_prev": self._h_prev,
                 "outflow_abs": self.outflow_abs,
-                "v_prev": None if self._v_prev is None else self._v_prev.copy()}
+                "v_prev": None if self._v_prev is None else self._v_prev.copy(),
+                "faces": None if self.faces is None else self.faces.get_state()}
 
     def set_state(self, state: dict) -> None:
         self.next_project = float(state["next_project"])
@@ -342,6 +378,11 @@ class VorticitySolver:
         self.outflow_abs = float(state.get("outflow_abs", 0.0))
         v = state["v_prev"]
         self._v_prev = None if v is None else np.array(v, dtype=np.float64)
+        if self.faces is not None:
+            if state.get("faces") is None:
+                raise ValueError(f"{self.who}.set_state: the state has no face field, which "
+                                 "scheme='staggered' needs (a state saved with another scheme?)")
+            self.faces.set_state(state["faces"])
 
 
 def boundary_outflow(omega: np.ndarray, vel: np.ndarray, h: float) -> float:

@@ -60,8 +60,11 @@ LIMITERS: dict[str, int] = {
 
 #: transport schemes: "waf", the split WAF advection with stretching around it (module
 #: docstring); "curl", omega += dt curl_c(v x omega) with upwind flux-CT fluxes, which keeps the
-#: central divergence of omega unchanged by construction (components/vtm/_curl_kernels.py)
-SCHEMES = ("waf", "curl")
+#: central divergence of omega unchanged by construction (components/vtm/_curl_kernels.py);
+#: "staggered", the same curl form on face-centred vorticity with edge fluxes (Yee's layout,
+#: components/vtm/staggered.py), whose compact divergence is invariant with no odd-even
+#: decoupling (``step_staggered``)
+SCHEMES = ("waf", "curl", "staggered")
 #: the slope limiter of the curl scheme's reconstruction for each limiter name
 CURL_SLOPES = {"superbee": curl_kernels.SUPERBEE, "vanleer": curl_kernels.VANLEER,
                "minmod": curl_kernels.MINMOD, "mc": curl_kernels.MC}
@@ -160,9 +163,9 @@ class VorticityTransport:
         self.stretching = stretching
         if scheme not in SCHEMES:
             raise ValueError(f"VorticityTransport: scheme={scheme!r} is not one of {SCHEMES}")
-        if scheme == "curl" and limiter not in CURL_SLOPES:
+        if scheme != "waf" and limiter not in CURL_SLOPES:
             raise ValueError(f"VorticityTransport: limiter={limiter!r} has no slope form for "
-                             f"scheme='curl' (one of {sorted(CURL_SLOPES)})")
+                             f"scheme={scheme!r} (one of {sorted(CURL_SLOPES)})")
         self.scheme = scheme
         self._curl_work = None
         if int(project_every) < 0 or (project_every and projector is None):
@@ -195,9 +198,9 @@ class VorticityTransport:
         g = self.grid
         nx, ny, nz = g.shape
         glo, ghi = [], []
-        if self.scheme == "curl" and not isinstance(boundary, str):
-            raise ValueError("VorticityTransport: scheme='curl' takes zero inflow vorticity "
-                             "only (W); a prescribed inflow field needs scheme='waf'")
+        if self.scheme != "waf" and not isinstance(boundary, str):
+            raise ValueError(f"VorticityTransport: scheme={self.scheme!r} takes zero inflow "
+                             "vorticity only (W); a prescribed inflow field needs scheme='waf'")
         if isinstance(boundary, str):
             if boundary != "zero":
                 raise ValueError(f"VorticityTransport.set_boundary: boundary={boundary!r}; "
@@ -273,7 +276,7 @@ class VorticityTransport:
     def max_stable_dt(self, vel: np.ndarray) -> float:
         """Largest dt with max |v_a| dt / h <= cfl for every direction a (the face velocities
         are means of cell velocities, so they never exceed the cell maximum). inf if vel = 0."""
-        if self.scheme == "curl":
+        if self.scheme != "waf":
             # unsplit: the three directions' Courant numbers add up in a cell, and the MUSCL
             # slopes halve the forward-Euler TVD limit (Heun keeps it)
             vmax = float(np.max(np.sum(np.abs(vel), axis=0))) * 2.0
@@ -428,6 +431,9 @@ class VorticityTransport:
                                    or source.shape != omega.shape):
             raise ValueError(f"VorticityTransport.step: source shape "
                              f"{getattr(source, 'shape', None)}, expected {omega.shape}")
+        if self.scheme == "staggered":
+            raise ValueError("VorticityTransport.step: scheme 'staggered' advances a "
+                             "StaggeredVorticity (step_staggered), not a cell field")
         n = self.substeps(vel, dt)
         h = dt / n
         if self.scheme == "curl":
@@ -447,6 +453,21 @@ class VorticityTransport:
             self._stretch_once(omega, vel, 0.5 * h)
         self._after_step(omega, vel, dt, n)
         return omega
+
+    def step_staggered(self, field, vel: np.ndarray, dt: float) -> None:
+        """Scheme "staggered": advance the face vorticity ``field``
+        (components.vtm.staggered.StaggeredVorticity) over dt with the cell velocity ``vel``
+        frozen, in n = substeps(vel, dt) Heun steps."""
+        if self.scheme != "staggered":
+            raise ValueError(f"VorticityTransport.step_staggered: scheme is {self.scheme!r}")
+        n = self.substeps(vel, dt)
+        for _ in range(n):
+            field.step(vel, dt / n, CURL_SLOPES[self.limiter])
+        if not all(np.all(np.isfinite(f)) for f in field.faces):
+            raise ComponentError("VorticityTransport.step_staggered: non-finite vorticity after "
+                                 f"the step (dt={dt}, {n} sub-steps, max |v| = "
+                                 f"{np.max(np.abs(vel))})")
+        self._steps += 1
 
     def curl_rate(self, omega: np.ndarray, vel: np.ndarray,
                   out: np.ndarray | None = None) -> np.ndarray:

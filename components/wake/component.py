@@ -99,8 +99,10 @@ class WakeConfig(ExchangeLatticeConfig):
                             "(omega.grad)v or 'conservative' d(omega_j v)/dx_j (see "
                             "docs/wake.md, forward flight)", choices=STRETCHING)
     transport_scheme: str = param("waf", "", "transport scheme: 'waf' (split WAF advection "
-                                  "with the stretching term around it) or 'curl' (flux-CT curl "
-                                  "form, keeps div omega; docs/wake_transport.md)",
+                                  "with the stretching term around it), 'curl' (flux-CT curl "
+                                  "form, keeps div omega) or 'staggered' (face-centred omega, "
+                                  "constrained transport; with deposit_kernel='staggered' and "
+                                  "project_interval=0; docs/wake_transport.md)",
                                   choices=SCHEMES)
     mu: float = param(0.0, "OmegaR", "advance ratio: free stream (-mu, 0, 0)")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
@@ -130,7 +132,8 @@ class WakeConfig(ExchangeLatticeConfig):
                           "from the two previous sub-steps", choices=COUPLINGS)
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
     deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
-                                "(see components/vtm/deposition.py)", choices=KERNELS)
+                                "('staggered' to faces, for transport_scheme='staggered'; see "
+                                "components/vtm/deposition.py)", choices=KERNELS)
     # float32: v changes by a relative ~1e-7 and every accuracy test keeps its tolerance
     # (docs/wake_velocity.md), at 0.57-0.59 of the float64 solve's time
     velocity_precision: str = param("float32", "", "floating-point precision of the "

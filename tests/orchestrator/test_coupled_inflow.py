@@ -98,21 +98,27 @@ def _prescribed_rotor(n_blades, n_stations, r_root):
     return r_nodes, r_col, nodes
 
 
-def test_fixed_circulation_inflow_does_not_drift():
+@pytest.mark.parametrize("options", [
+    {},
+    {"transport_scheme": "staggered", "deposit_kernel": "staggered", "project_interval": 0.0}],
+    ids=["defaults", "staggered"])
+def test_fixed_circulation_inflow_does_not_drift(options):
     # Three blades, uniform bound circulation on r in [0.2, 1] (C_T = N Gamma (1 - r0^2) / (2 pi)
     # = C_T*, Kutta-Joukowski, azimuth mean), mu = 0.2, the coarse grid, 12 revolutions. The wake
     # crosses the 4.6 R grid in 4.6 / mu = 23 time units (3.7 revolutions), so from revolution 5
     # on it is periodic and the disc inflow must stay constant: within 1 % from revolution 5 to 12
     # (the old conservative stretching lost 7.5 % over the same revolutions, falling 0.6 % a
     # revolution; measured here 0.000 %). Mean inflow at the blades against Glauert (kappa = 1):
-    # within 15 % (measured 0.899; the truncation of the wake at x = -3 costs 3.4 % by a
-    # skewed vortex-cylinder estimate, docs/wake.md).
+    # within 15 % (measured 0.879 with the defaults, 0.934 with the staggered scheme, which
+    # needs no projection and deposits with CIC's width; the truncation of the wake at x = -3
+    # costs 3.4 % by a skewed vortex-cylinder estimate, docs/wake.md). Drift measured: 0.00 %
+    # and 0.00 %.
     N, S, r0, mu = 3, 10, 0.2, 0.2
     gamma = 2 * np.pi * CT_STAR / (N * (1 - r0 ** 2))
     cfg = WakeConfig(n_blades=N, n_stations=S, grid_x0=-3.0, grid_y0=-1.6, grid_z0=-2.5,
                      grid_h=0.2, grid_nx=23, grid_ny=16, grid_nz=18, mu=mu,
                      lattice_origin_x=-1.5, lattice_origin_y=-1.5, lattice_origin_z=-2.5,
-                     lattice_spacing=0.5, lattice_nx=4, lattice_ny=4, lattice_nz=4)
+                     lattice_spacing=0.5, lattice_nx=4, lattice_ny=4, lattice_nz=4, **options)
     comp = WakeComponent(cfg)
     comp.initialize(0.0)
     r_nodes, r_col, nodes = _prescribed_rotor(N, S, r0)

@@ -209,6 +209,24 @@ def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
     cfg = hover_config(0.1, n_stations=20, depth=4.6, project_interval=0.0,
                        transport_scheme="curl", deposit_kernel="solenoidal")
     early, late, dev = _hover_20_revolutions(cfg, "curl scheme, no projection, h = 0.1")
+    _assert_no_burst_and_stationary(early, late, dev)
+
+
+def test_hover_wake_has_no_burst_with_the_staggered_scheme():
+    # The same with the face-centred field (docs/wake.md "Staggered vorticity"), which has no
+    # projection to turn off: free + bound vortex have no divergence at all, and the curl form
+    # cannot create circulation through a plane. In the test's 2.6 R box (h = 0.1, 20
+    # stations, C_T = 0.02). Measured: max|omega| 4.14 / 4.52 (revolutions 8-20 / 1-7), probe
+    # 0.87 %, disc 0.66 %, kappa 1.103. Not hidden: in the 4.6 R box its inflow rises about
+    # 0.3 % a revolution (disc 2.2 % over revolutions 8-20, 4.1 % over 8-32), a drift whose
+    # source is not found yet; that is why the scheme is not the default.
+    cfg = hover_config(0.1, n_stations=20, transport_scheme="staggered",
+                       deposit_kernel="staggered", project_interval=0.0)
+    early, late, dev = _hover_20_revolutions(cfg, "staggered scheme, h = 0.1")
+    _assert_no_burst_and_stationary(early, late, dev)
+
+
+def _assert_no_burst_and_stationary(early, late, dev):
     gamma = 2.0 * math.pi * 0.02 / (3 * (1.0 - 0.2 ** 2))   # run_hover's blade circulation
     assert late <= 1.5 * early
     assert late < 3.0 * gamma / 0.1 ** 2

@@ -1,0 +1,115 @@
+"""Face-centred vorticity with constrained transport (transport_scheme = "staggered", W only).
+
+A StaggeredVorticity holds omega_x on the x-faces, omega_y on the y-faces and omega_z on the
+z-faces of a Grid's cells (components/vtm/_staggered_kernels.py has the layout, the transport
+and the deposit). What it guarantees:
+
+- the compact divergence at the cell centres does not change in a transport step (to
+  rounding), for any velocity: the free field keeps the divergence its deposits gave it;
+- a deposited filament's compact divergence is exactly K(x - a) - K(x - b), K the CIC hat, so
+  W's trailed and shed filaments, closed by the bound vortex deposited the same way, make a
+  field whose total (free + bound) has no divergence at all, and the kernel across a filament
+  is CIC's two cells, not the four of the cell-centred "solenoidal" kernel;
+- the cell average (``cells``) is what the velocity solve, the probes, the lattice and the
+  snapshots use, so everything downstream of W's transport stays cell-centred.
+
+Time stepping: Heun's method (second order, TVD with the limited slopes at half the Courant
+number of the forward-Euler limit, as the curl scheme's ``max_stable_dt``), velocity frozen over
+the step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components.vtm import _staggered_kernels as kernels
+from components.vtm.grid import Grid
+
+
+class StaggeredVorticity:
+    """omega on the faces of ``grid``'s cells (module docstring)."""
+
+    def __init__(self, grid: Grid):
+        self.grid = grid
+        nx, ny, nz = grid.shape
+        self.faces = [np.zeros((nx + 1, ny, nz)), np.zeros((nx, ny + 1, nz)),
+                      np.zeros((nx, ny, nz + 1))]
+        self._work = None
+
+    # -- what the rest of W sees ------------------------------------------------------------
+    def cells(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The cell average (3, nx, ny, nz): each component the mean of its two faces."""
+        wx, wy, wz = self.faces
+        if out is None:
+            out = np.empty((3, *self.grid.shape))
+        np.add(wx[1:], wx[:-1], out=out[0])
+        np.add(wy[:, 1:], wy[:, :-1], out=out[1])
+        np.add(wz[:, :, 1:], wz[:, :, :-1], out=out[2])
+        out *= 0.5
+        return out
+
+    def divergence(self) -> np.ndarray:
+        """Compact divergence at the cell centres (nx, ny, nz)."""
+        wx, wy, wz = self.faces
+        return (np.diff(wx, axis=0) + np.diff(wy, axis=1) + np.diff(wz, axis=2)) / self.grid.h
+
+    def zero(self) -> None:
+        for f in self.faces:
+            f[...] = 0.0
+
+    def copy(self) -> StaggeredVorticity:
+        other = StaggeredVorticity(self.grid)
+        for mine, theirs in zip(self.faces, other.faces):
+            theirs[...] = mine
+        return other
+
+    def assign(self, other: StaggeredVorticity) -> None:
+        for mine, theirs in zip(self.faces, other.faces):
+            mine[...] = theirs
+
+    # -- source and transport ---------------------------------------------------------------
+    def deposit(self, a: np.ndarray, b: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """Add the filaments a[n] -> b[n] (circulation gamma[n]); returns the (5,) accounting of
+        components.vtm.deposition.DepositStats (lost moment, lost and deposited |Gamma| |dl|)."""
+        stats = np.zeros(5)
+        ox, oy, oz = self.grid.origin
+        kernels.deposit(*self.faces, ox, oy, oz, self.grid.h,
+                        np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 3),
+                        np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 3),
+                        np.ascontiguousarray(gamma, dtype=np.float64).ravel(), stats)
+        return stats
+
+    def rate(self, vel: np.ndarray, lim: int, out: list[np.ndarray]) -> None:
+        """d(omega)/dt = curl(v x omega) on the faces, vel (3, nx, ny, nz) at the cell centres."""
+        if self._work is None:
+            nx, ny, nz = self.grid.shape
+            self._work = [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
+                          np.empty((nx + 1, ny + 1, nz))]
+        gx, gy, gz = self._work
+        kernels.emf(*self.faces, vel, lim, gx, gy, gz)
+        kernels.curl_rate(gx, gy, gz, self.grid.h, *out)
+
+    def step(self, vel: np.ndarray, dt: float, lim: int) -> None:
+        """One Heun step over dt with vel frozen (the caller keeps dt within the CFL limit)."""
+        k1 = [np.empty_like(f) for f in self.faces]
+        k2 = [np.empty_like(f) for f in self.faces]
+        start = [f.copy() for f in self.faces]
+        self.rate(vel, lim, k1)
+        for f, k in zip(self.faces, k1):
+            f += dt * k
+        self.rate(vel, lim, k2)
+        for f, f0, a, b in zip(self.faces, start, k1, k2):
+            np.multiply(a + b, 0.5 * dt, out=f)
+            f += f0
+
+    # -- state --------------------------------------------------------------------------------
+    def get_state(self) -> list[np.ndarray]:
+        return [f.copy() for f in self.faces]
+
+    def set_state(self, state) -> None:
+        for f, s in zip(self.faces, state):
+            s = np.asarray(s, dtype=np.float64)
+            if s.shape != f.shape:
+                raise ValueError(f"StaggeredVorticity.set_state: face array of shape {s.shape}, "
+                                 f"expected {f.shape}")
+            f[...] = s
