@@ -168,7 +168,8 @@ def main(argv=None) -> None:
                     help="any other WakeConfig field (a Python literal or a string)")
     ap.add_argument("--limiter", default=None)
     ap.add_argument("--scheme", default=None, help="transport_scheme ('curl' also sets "
-                    "deposit_kernel='solenoidal' unless --kernel is given)")
+                    "deposit_kernel='solenoidal', 'staggered' deposit_kernel='staggered' and "
+                    "project_interval=0, unless --kernel / --project are given)")
     ap.add_argument("--depth", type=float, default=2.6, help="box bottom below the disc (R)")
     ap.add_argument("--measure", action="store_true", help="after the run, print measure()")
     a = ap.parse_args(argv)
@@ -184,8 +185,10 @@ def main(argv=None) -> None:
             opts[name] = getattr(a, name)
     if a.scheme is not None:
         opts["transport_scheme"] = a.scheme
-        if a.scheme == "curl" and a.kernel is None:
-            opts["deposit_kernel"] = "solenoidal"
+        if a.scheme in ("curl", "staggered") and a.kernel is None:
+            opts["deposit_kernel"] = "solenoidal" if a.scheme == "curl" else "staggered"
+        if a.scheme == "staggered" and a.project is None:
+            opts["project_interval"] = 0.0
     for item in a.set:
         name, _, value = item.partition("=")
         try:
