@@ -198,6 +198,21 @@ def test_the_bundled_convergence_scenarios_load():
             assert b == pytest.approx(ref, rel=1e-12)
 
 
+def test_the_domain_doubling_scenario_doubles_the_wake_behind_and_below_the_disc():
+    # scenarios/convergence_domain.toml (issue 10 item 3 at h = 0.1): D2 holds twice D1's wake
+    # behind the disc centre (x0 -7 -> -14.2: 7 -> 14.2 R, with the 0.2 R that keeps the sides
+    # whole multiples of 1.2 R) and below it (6.4 -> 12.4 R), for W and V alike
+    s = load_scenario(ROOT / "scenarios" / "convergence_domain.toml")
+    assert [(c.level, c.mu) for c in s.cases] == [(0, 0.05), (0, 0.05)]
+    by = {c.axes["variant"]: c.resolved["params"] for c in s.cases}
+    d1, d2 = by["h0.1_D1"], by["h0.1_D2"]
+    for comp in ("W", "V"):
+        assert d1[comp]["grid_h"] == d2[comp]["grid_h"]
+        assert -d2[comp]["grid_x0"] >= 2 * -d1[comp]["grid_x0"]
+        assert -d2[comp]["grid_z0"] >= 1.9 * -d1[comp]["grid_z0"]
+    assert d1["W"]["grid_h"] == 0.1
+
+
 # -- the command on a toy sweep --------------------------------------------------------------------
 
 def test_encounter_convergence_tabulates_a_toy_sweep(tmp_path, capsys):
