@@ -144,7 +144,10 @@ def test_the_bundled_scenarios_load():
 # -- resume -------------------------------------------------------------------------------------
 
 def _status(out: Path) -> list[str]:
-    return [json.loads(p.read_text())["status"] for p in out.glob("*/status.json")]
+    # committed cases only: a case writes status.json into its .tmp-* staging folder just
+    # before the rename that commits it, and a kill between the two leaves it to run again
+    return [json.loads(p.read_text())["status"] for p in out.glob("*/status.json")
+            if not p.parent.name.startswith(".")]
 
 
 def test_a_killed_sweep_resumes_to_the_uninterrupted_summary(tmp_path):
