@@ -109,6 +109,7 @@ import numpy as np
 from numba import njit
 
 from components.vtm.grid import Grid
+from components.vtm.staggered import StaggeredVorticity
 
 
 @njit(cache=True)
@@ -351,9 +352,10 @@ def deposit_filaments(omega: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarra
     if not (0.0 < max_piece <= 0.5):
         raise ValueError(f"Wake.deposit_filaments: max_piece={max_piece!r} must be in (0, 0.5] "
                          "cells so that a deposited line has no gaps")
-    if kernel == "staggered":
-        return _deposit_staggered(omega, grid, a, b, gamma)
-    if omega.shape != (3, *grid.shape) or omega.dtype != np.float64:
+    staggered_target = kernel == "staggered" and isinstance(omega, StaggeredVorticity)
+    if staggered_target and omega.grid != grid:
+        raise ValueError("Wake.deposit_filaments: the StaggeredVorticity is on another grid")
+    if not staggered_target and (omega.shape != (3, *grid.shape) or omega.dtype != np.float64):
         raise ValueError(f"Wake.deposit_filaments: omega has shape {omega.shape} and dtype "
                          f"{omega.dtype}, expected (3, {grid.shape}) float64")
     a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 3)
@@ -362,33 +364,18 @@ def deposit_filaments(omega: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarra
     if not (a.shape == b.shape and a.shape[0] == g.shape[0]):
         raise ValueError(f"Wake.deposit_filaments: a {a.shape}, b {b.shape} and gamma {g.shape} "
                          "do not describe the same number of filaments")
-    stats = np.zeros(5)
-    ox, oy, oz = grid.origin
-    fn = _deposit_solenoidal_kernel if kernel == "solenoidal" else _deposit_kernel
-    fn(omega, ox, oy, oz, grid.h, a, b, g, max_piece * grid.h, stats)
-    return DepositStats(stats[:3].copy(), float(stats[3]), float(stats[4]))
-
-
-def _deposit_staggered(omega, grid: Grid, a, b, gamma) -> DepositStats:
-    from components.vtm.staggered import StaggeredVorticity
-    if isinstance(omega, StaggeredVorticity):
-        if omega.grid != grid:
-            raise ValueError("Wake.deposit_filaments: the StaggeredVorticity is on another grid")
-        target = omega
+    if kernel == "staggered":
+        # into the faces, or (a cell field: W's bound vortex for the velocity solve) the cell
+        # average of a staggered deposit
+        target = omega if staggered_target else StaggeredVorticity(grid)
+        stats = target.deposit(a, b, g)
+        if not staggered_target:
+            omega += target.cells()
     else:
-        if omega.shape != (3, *grid.shape) or omega.dtype != np.float64:
-            raise ValueError(f"Wake.deposit_filaments: omega has shape {omega.shape} and dtype "
-                             f"{omega.dtype}, expected (3, {grid.shape}) float64")
-        target = StaggeredVorticity(grid)
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
-    g = np.asarray(gamma, dtype=np.float64).ravel()
-    if not (a.shape == b.shape and a.shape[0] == g.shape[0]):
-        raise ValueError(f"Wake.deposit_filaments: a {a.shape}, b {b.shape} and gamma {g.shape} "
-                         "do not describe the same number of filaments")
-    stats = target.deposit(a, b, g)
-    if target is not omega:
-        omega += target.cells()
+        stats = np.zeros(5)
+        ox, oy, oz = grid.origin
+        fn = _deposit_solenoidal_kernel if kernel == "solenoidal" else _deposit_kernel
+        fn(omega, ox, oy, oz, grid.h, a, b, g, max_piece * grid.h, stats)
     return DepositStats(stats[:3].copy(), float(stats[3]), float(stats[4]))
 
 
