@@ -34,7 +34,8 @@ class StaggeredVorticity:
         nx, ny, nz = grid.shape
         self.faces = [np.zeros((nx + 1, ny, nz)), np.zeros((nx, ny + 1, nz)),
                       np.zeros((nx, ny, nz + 1))]
-        self._work = None
+        self._work = None     # the edge EMFs of ``rate``
+        self._stages = None   # Heun's stages of ``step``: k1, k2, the start
 
     # -- what the rest of W sees ------------------------------------------------------------
     def cells(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -91,16 +92,19 @@ class StaggeredVorticity:
 
     def step(self, vel: np.ndarray, dt: float, lim: int) -> None:
         """One Heun step over dt with vel frozen (the caller keeps dt within the CFL limit)."""
-        k1 = [np.empty_like(f) for f in self.faces]
-        k2 = [np.empty_like(f) for f in self.faces]
-        start = [f.copy() for f in self.faces]
+        if self._stages is None:
+            self._stages = [[np.empty_like(f) for f in self.faces] for _ in range(3)]
+        k1, k2, start = self._stages
+        for f0, f in zip(start, self.faces):
+            f0[...] = f
         self.rate(vel, lim, k1)
         for f, k in zip(self.faces, k1):
             f += dt * k
         self.rate(vel, lim, k2)
         for f, f0, a, b in zip(self.faces, start, k1, k2):
-            np.multiply(a + b, 0.5 * dt, out=f)
-            f += f0
+            np.add(a, b, out=a)
+            a *= 0.5 * dt
+            np.add(a, f0, out=f)
 
     # -- state --------------------------------------------------------------------------------
     def get_state(self) -> list[np.ndarray]:
