@@ -11,6 +11,8 @@ limits, measured on the same arrays in the same run.
   same threads; both methods of FreeSpaceVelocity ("hockney", "dirichlet", with the Dirichlet
   solve's stages), with the vorticity filling the grid and only its central half along each
   axis (fill 0.5).
+- The staggered scheme (threaded only): its rate (ghosted faces, edge EMFs, compact curl) and
+  a Heun step against the fused pass over the cell arrays, as the other kernels.
 - Active cells (issue 11): one transport step (S A S, one sub-step) on a fixed big grid
   against the number of cells that hold vorticity (cubes of random vorticity of growing side
   at the centre), with the active-cell kernels (the default) and the whole-grid ones
@@ -37,6 +39,7 @@ import scipy.fft as sfft
 from numba import njit, prange
 
 from components.vtm.grid import Grid
+from components.vtm.staggered import StaggeredVorticity
 from components.vtm.transport import VorticityTransport
 from components.vtm.velocity import FreeSpaceVelocity
 
@@ -148,6 +151,18 @@ def transport_rows(name, grid, omega, vel, parallel: bool, repeat: int) -> list[
                                           lambda: [f_out(q, vel, 1e-30, out) for _ in range(5)])
     kernels["advect step (5 sweeps), /5"] = (lambda: tr._advect_once(q, vel, dt),
                                              lambda: [f_in(q, vel[0], 1e-30) for _ in range(5)])
+    if parallel:  # the staggered scheme's kernels are threaded only
+        faces = StaggeredVorticity(grid)
+        for c, f in enumerate(faces.faces):
+            f[...] = 0.0
+            f[tuple(slice(1, None) if a == c else slice(None) for a in range(3))] = omega[c]
+        rates = [np.empty_like(f) for f in faces.faces]
+        kernels["staggered rate (edge CT)"] = (lambda: faces.rate(vel, 0, rates),
+                                               lambda: f_out(q, vel, 1e-30, out))
+        # a Heun step: two rates and the stage updates, against as many passes
+        kernels["staggered step (Heun), /5"] = (lambda: faces.step(vel, dt, 0),
+                                                lambda: [f_out(q, vel, 1e-30, out)
+                                                         for _ in range(5)])
     if not parallel:  # the curl scheme's kernels are serial
         curl = VorticityTransport(grid, "superbee", 0.5, "zero", parallel=False, scheme="curl")
         kernels["curl rate (flux-CT)"] = (lambda: curl.curl_rate(q, vel, out),

@@ -69,22 +69,6 @@ def _q(W, c, i, j, k, v, nx, ny, nz):
     return W[i, j, k]
 
 
-@njit(cache=True)
-def _upwind(W, c, d, i, j, k, u, lim, v, nx, ny, nz):
-    """W (component c) reconstructed at the edge between indices e - 1 and e along axis d,
-    e the d-th of (i, j, k), on the upwind side of u."""
-    di = 1 if d == 0 else 0
-    dj = 1 if d == 1 else 0
-    dk = 1 if d == 2 else 0
-    qm2 = _q(W, c, i - 2 * di, j - 2 * dj, k - 2 * dk, v, nx, ny, nz)
-    qm1 = _q(W, c, i - di, j - dj, k - dk, v, nx, ny, nz)
-    q0 = _q(W, c, i, j, k, v, nx, ny, nz)
-    q1 = _q(W, c, i + di, j + dj, k + dk, v, nx, ny, nz)
-    if u >= 0.0:
-        return qm1 + 0.5 * _slope(qm1 - qm2, q0 - qm1, lim)
-    return q0 - 0.5 * _slope(q0 - qm1, q1 - q0, lim)
-
-
 @njit(cache=True, inline="always")
 def _vmean(v, a, i0, j0, k0, i1, j1, k1, nx, ny, nz):
     i0, i1 = _cl(i0, nx), _cl(i1, nx)
@@ -95,34 +79,120 @@ def _vmean(v, a, i0, j0, k0, i1, j1, k1, nx, ny, nz):
                     + v[a, i1, j1, k1])
 
 
+@njit(cache=True, inline="always")
+def _recon(qm2, qm1, q0, q1, u, lim):
+    # MUSCL value at the edge between qm1 and q0 on the upwind side of u
+    if u >= 0.0:
+        return qm1 + 0.5 * _slope(qm1 - qm2, q0 - qm1, lim)
+    return q0 - 0.5 * _slope(q0 - qm1, q1 - q0, lim)
+
+
 @njit(cache=True, parallel=True)
-def emf(Wx, Wy, Wz, v, lim, Gx, Gy, Gz):
-    """G = v x omega on the edges (module docstring)."""
+def ghosted(W, c, v, P):
+    """P: component c's face array W with two ghost layers on each side of the two axes
+    transverse to c, filled by the ghost rule (module docstring) for the frozen velocity v.
+    Index (a, b, d) of P is (a - 2, b, d - 2) of W for c = 1, and so on; the corners, which no
+    reconstruction reads, are zero."""
+    nx, ny, nz = v.shape[1], v.shape[2], v.shape[3]
+    ox = 0 if c == 0 else 2
+    oy = 0 if c == 1 else 2
+    oz = 0 if c == 2 else 2
+    mx, my, mz = W.shape
+    P[...] = 0.0
+    for i_ in prange(mx):
+        i = np.int64(i_)
+        for j in range(my):
+            for k in range(mz):
+                P[i + ox, j + oy, k + oz] = W[i, j, k]
+    # ghost slabs: the boundary value where the boundary cell's normal velocity points out
+    for i_ in prange(mx):
+        i = np.int64(i_)
+        for j in range(my):
+            if oz:
+                lo = v[2, _cl(i, nx), _cl(j, ny), 0] < 0.0
+                hi = v[2, _cl(i, nx), _cl(j, ny), nz - 1] > 0.0
+                for g in range(2):
+                    P[i + ox, j + oy, g] = W[i, j, 0] if lo else 0.0
+                    P[i + ox, j + oy, mz + 2 + g] = W[i, j, mz - 1] if hi else 0.0
+        for k in range(mz):
+            if oy:
+                lo = v[1, _cl(i, nx), 0, _cl(k, nz)] < 0.0
+                hi = v[1, _cl(i, nx), ny - 1, _cl(k, nz)] > 0.0
+                for g in range(2):
+                    P[i + ox, g, k + oz] = W[i, 0, k] if lo else 0.0
+                    P[i + ox, my + 2 + g, k + oz] = W[i, my - 1, k] if hi else 0.0
+    if ox:
+        for j_ in prange(my):
+            j = np.int64(j_)
+            for k in range(mz):
+                lo = v[0, 0, _cl(j, ny), _cl(k, nz)] < 0.0
+                hi = v[0, nx - 1, _cl(j, ny), _cl(k, nz)] > 0.0
+                for g in range(2):
+                    P[g, j + oy, k + oz] = W[0, j, k] if lo else 0.0
+                    P[mx + 2 + g, j + oy, k + oz] = W[mx - 1, j, k] if hi else 0.0
+
+
+@njit(cache=True, parallel=True)
+def edge_velocity(v, Vz, Vx, Vy):
+    """The edge velocities the EMFs need, each the mean of the four cell velocities around the
+    edge (clamped at the box faces): Vz (2, nx + 1, ny + 1, nz) v_x, v_y on the z-edges;
+    Vx (2, nx, ny + 1, nz + 1) v_y, v_z on the x-edges; Vy (2, nx + 1, ny, nz + 1) v_z, v_x on
+    the y-edges."""
     nx, ny, nz = v.shape[1], v.shape[2], v.shape[3]
     for fx_ in prange(nx + 1):
         fx = np.int64(fx_)
         for fy in range(ny + 1):
             for k in range(nz):
-                vx = _vmean(v, 0, fx - 1, fy - 1, k, fx, fy, k, nx, ny, nz)
-                vy = _vmean(v, 1, fx - 1, fy - 1, k, fx, fy, k, nx, ny, nz)
-                Gz[fx, fy, k] = (vx * _upwind(Wy, 1, 0, fx, fy, k, vx, lim, v, nx, ny, nz)
-                                 - vy * _upwind(Wx, 0, 1, fx, fy, k, vy, lim, v, nx, ny, nz))
+                Vz[0, fx, fy, k] = _vmean(v, 0, fx - 1, fy - 1, k, fx, fy, k, nx, ny, nz)
+                Vz[1, fx, fy, k] = _vmean(v, 1, fx - 1, fy - 1, k, fx, fy, k, nx, ny, nz)
+        for j in range(ny):
+            for fz in range(nz + 1):
+                Vy[0, fx, j, fz] = _vmean(v, 2, fx - 1, j, fz - 1, fx, j, fz, nx, ny, nz)
+                Vy[1, fx, j, fz] = _vmean(v, 0, fx - 1, j, fz - 1, fx, j, fz, nx, ny, nz)
     for i_ in prange(nx):
         i = np.int64(i_)
         for fy in range(ny + 1):
             for fz in range(nz + 1):
-                vy = _vmean(v, 1, i, fy - 1, fz - 1, i, fy, fz, nx, ny, nz)
-                vz = _vmean(v, 2, i, fy - 1, fz - 1, i, fy, fz, nx, ny, nz)
-                Gx[i, fy, fz] = (vy * _upwind(Wz, 2, 1, i, fy, fz, vy, lim, v, nx, ny, nz)
-                                 - vz * _upwind(Wy, 1, 2, i, fy, fz, vz, lim, v, nx, ny, nz))
+                Vx[0, i, fy, fz] = _vmean(v, 1, i, fy - 1, fz - 1, i, fy, fz, nx, ny, nz)
+                Vx[1, i, fy, fz] = _vmean(v, 2, i, fy - 1, fz - 1, i, fy, fz, nx, ny, nz)
+
+
+@njit(cache=True, parallel=True)
+def emf(Px, Py, Pz, Vz, Vx, Vy, lim, Gx, Gy, Gz):
+    """G = v x omega on the edges (module docstring), from the ghosted faces (``ghosted``) and
+    the edge velocities (``edge_velocity``)."""
+    nx, ny, nz = Gx.shape[0], Gy.shape[1], Gz.shape[2]
     for fx_ in prange(nx + 1):
         fx = np.int64(fx_)
+        for fy in range(ny + 1):
+            for k in range(nz):
+                vx = Vz[0, fx, fy, k]
+                vy = Vz[1, fx, fy, k]
+                qy = _recon(Py[fx, fy, k + 2], Py[fx + 1, fy, k + 2], Py[fx + 2, fy, k + 2],
+                            Py[fx + 3, fy, k + 2], vx, lim)
+                qx = _recon(Px[fx, fy, k + 2], Px[fx, fy + 1, k + 2], Px[fx, fy + 2, k + 2],
+                            Px[fx, fy + 3, k + 2], vy, lim)
+                Gz[fx, fy, k] = vx * qy - vy * qx
         for j in range(ny):
             for fz in range(nz + 1):
-                vz = _vmean(v, 2, fx - 1, j, fz - 1, fx, j, fz, nx, ny, nz)
-                vx = _vmean(v, 0, fx - 1, j, fz - 1, fx, j, fz, nx, ny, nz)
-                Gy[fx, j, fz] = (vz * _upwind(Wx, 0, 2, fx, j, fz, vz, lim, v, nx, ny, nz)
-                                 - vx * _upwind(Wz, 2, 0, fx, j, fz, vx, lim, v, nx, ny, nz))
+                vz = Vy[0, fx, j, fz]
+                vx = Vy[1, fx, j, fz]
+                qx = _recon(Px[fx, j + 2, fz], Px[fx, j + 2, fz + 1], Px[fx, j + 2, fz + 2],
+                            Px[fx, j + 2, fz + 3], vz, lim)
+                qz = _recon(Pz[fx, j + 2, fz], Pz[fx + 1, j + 2, fz], Pz[fx + 2, j + 2, fz],
+                            Pz[fx + 3, j + 2, fz], vx, lim)
+                Gy[fx, j, fz] = vz * qx - vx * qz
+    for i_ in prange(nx):
+        i = np.int64(i_)
+        for fy in range(ny + 1):
+            for fz in range(nz + 1):
+                vy = Vx[0, i, fy, fz]
+                vz = Vx[1, i, fy, fz]
+                qz = _recon(Pz[i + 2, fy, fz], Pz[i + 2, fy + 1, fz], Pz[i + 2, fy + 2, fz],
+                            Pz[i + 2, fy + 3, fz], vy, lim)
+                qy = _recon(Py[i + 2, fy, fz], Py[i + 2, fy, fz + 1], Py[i + 2, fy, fz + 2],
+                            Py[i + 2, fy, fz + 3], vz, lim)
+                Gx[i, fy, fz] = vy * qz - vz * qy
 
 
 @njit(cache=True, parallel=True)

@@ -34,7 +34,7 @@ class StaggeredVorticity:
         nx, ny, nz = grid.shape
         self.faces = [np.zeros((nx + 1, ny, nz)), np.zeros((nx, ny + 1, nz)),
                       np.zeros((nx, ny, nz + 1))]
-        self._work = None     # the edge EMFs of ``rate``
+        self._work = None     # ``_buffers``
         self._stages = None   # Heun's stages of ``step``: k1, k2, the start
 
     # -- what the rest of W sees ------------------------------------------------------------
@@ -80,31 +80,50 @@ class StaggeredVorticity:
                         np.ascontiguousarray(gamma, dtype=np.float64).ravel(), stats)
         return stats
 
-    def rate(self, vel: np.ndarray, lim: int, out: list[np.ndarray]) -> None:
-        """d(omega)/dt = curl(v x omega) on the faces, vel (3, nx, ny, nz) at the cell centres."""
+    def _buffers(self):
+        # the ghosted faces, the edge velocities and the edge EMFs of ``rate``
         if self._work is None:
             nx, ny, nz = self.grid.shape
-            self._work = [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
-                          np.empty((nx + 1, ny + 1, nz))]
-        gx, gy, gz = self._work
-        kernels.emf(*self.faces, vel, lim, gx, gy, gz)
+            ghosted = [np.empty((nx + 1, ny + 4, nz + 4)), np.empty((nx + 4, ny + 1, nz + 4)),
+                       np.empty((nx + 4, ny + 4, nz + 1))]
+            edge_vel = [np.empty((2, nx + 1, ny + 1, nz)), np.empty((2, nx, ny + 1, nz + 1)),
+                        np.empty((2, nx + 1, ny, nz + 1))]
+            emfs = [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
+                    np.empty((nx + 1, ny + 1, nz))]
+            self._work = ghosted, edge_vel, emfs
+        return self._work
+
+    def _rate(self, vel: np.ndarray, lim: int, out: list[np.ndarray]) -> None:
+        # ``rate`` with the edge velocities of ``vel`` already in the buffers
+        ghosted, edge_vel, (gx, gy, gz) = self._buffers()
+        for c, (f, p) in enumerate(zip(self.faces, ghosted)):
+            kernels.ghosted(f, c, vel, p)
+        kernels.emf(*ghosted, *edge_vel, lim, gx, gy, gz)
         kernels.curl_rate(gx, gy, gz, self.grid.h, *out)
 
-    def step(self, vel: np.ndarray, dt: float, lim: int) -> None:
-        """One Heun step over dt with vel frozen (the caller keeps dt within the CFL limit)."""
+    def rate(self, vel: np.ndarray, lim: int, out: list[np.ndarray]) -> None:
+        """d(omega)/dt = curl(v x omega) on the faces, vel (3, nx, ny, nz) at the cell centres."""
+        kernels.edge_velocity(vel, *self._buffers()[1])
+        self._rate(vel, lim, out)
+
+    def step(self, vel: np.ndarray, dt: float, lim: int, n: int = 1) -> None:
+        """n Heun steps of dt each with vel frozen (the caller keeps dt within the CFL limit);
+        the edge velocities are averaged once for all of them."""
         if self._stages is None:
             self._stages = [[np.empty_like(f) for f in self.faces] for _ in range(3)]
         k1, k2, start = self._stages
-        for f0, f in zip(start, self.faces):
-            f0[...] = f
-        self.rate(vel, lim, k1)
-        for f, k in zip(self.faces, k1):
-            f += dt * k
-        self.rate(vel, lim, k2)
-        for f, f0, a, b in zip(self.faces, start, k1, k2):
-            np.add(a, b, out=a)
-            a *= 0.5 * dt
-            np.add(a, f0, out=f)
+        kernels.edge_velocity(vel, *self._buffers()[1])
+        for _ in range(n):
+            for f0, f in zip(start, self.faces):
+                f0[...] = f
+            self._rate(vel, lim, k1)
+            for f, k in zip(self.faces, k1):
+                f += dt * k
+            self._rate(vel, lim, k2)
+            for f, f0, a, b in zip(self.faces, start, k1, k2):
+                np.add(a, b, out=a)
+                a *= 0.5 * dt
+                np.add(a, f0, out=f)
 
     # -- state --------------------------------------------------------------------------------
     def get_state(self) -> list[np.ndarray]:

@@ -461,8 +461,7 @@ class VorticityTransport:
         if self.scheme != "staggered":
             raise ValueError(f"VorticityTransport.step_staggered: scheme is {self.scheme!r}")
         n = self.substeps(vel, dt)
-        for _ in range(n):
-            field.step(vel, dt / n, CURL_SLOPES[self.limiter])
+        field.step(vel, dt / n, CURL_SLOPES[self.limiter], n)
         if not all(np.all(np.isfinite(f)) for f in field.faces):
             raise ComponentError("VorticityTransport.step_staggered: non-finite vorticity after "
                                  f"the step (dt={dt}, {n} sub-steps, max |v| = "
