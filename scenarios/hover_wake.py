@@ -29,15 +29,16 @@ from components.wake import WakeComponent, WakeConfig
 
 
 def hover_config(h: float, n_blades: int = 3, n_stations: int = 10, depth: float = 2.6,
-                 **options) -> WakeConfig:
-    """W on a box x, y in [-1.6, 1.6], z in [-depth, 0.6] (depth a multiple of 0.4, aligned to
-    h = 0.1 and 0.2), a 0.4 R lattice over it."""
-    n_xy, n_z = round(3.2 / h), round((0.6 + depth) / h)
-    return WakeConfig(n_blades=n_blades, n_stations=n_stations, grid_x0=-1.6, grid_y0=-1.6,
-                      grid_z0=-depth, grid_h=h, grid_nx=n_xy, grid_ny=n_xy, grid_nz=n_z,
-                      lattice_origin_x=-1.6, lattice_origin_y=-1.6, lattice_origin_z=-depth,
-                      lattice_spacing=0.4, lattice_nx=9, lattice_ny=9,
-                      lattice_nz=round((0.6 + depth) / 0.4) + 1, **options)
+                 half_width: float = 1.6, **options) -> WakeConfig:
+    """W on a box x, y in [-half_width, half_width], z in [-depth, 0.6] (depth and half_width
+    multiples of 0.4, aligned to h = 0.1 and 0.2), a 0.4 R lattice over it."""
+    n_xy, n_z = round(2 * half_width / h), round((0.6 + depth) / h)
+    n_lat = round(2 * half_width / 0.4) + 1
+    return WakeConfig(n_blades=n_blades, n_stations=n_stations, grid_x0=-half_width,
+                      grid_y0=-half_width, grid_z0=-depth, grid_h=h, grid_nx=n_xy, grid_ny=n_xy,
+                      grid_nz=n_z, lattice_origin_x=-half_width, lattice_origin_y=-half_width,
+                      lattice_origin_z=-depth, lattice_spacing=0.4, lattice_nx=n_lat,
+                      lattice_ny=n_lat, lattice_nz=round((0.6 + depth) / 0.4) + 1, **options)
 
 
 #: the configuration before the bound vortex was in the field (main before issue 10 item 2)
@@ -171,6 +172,8 @@ def main(argv=None) -> None:
                     "deposit_kernel='solenoidal', 'staggered' deposit_kernel='staggered' and "
                     "project_interval=0, unless --kernel / --project are given)")
     ap.add_argument("--depth", type=float, default=2.6, help="box bottom below the disc (R)")
+    ap.add_argument("--half-width", type=float, default=1.6,
+                    help="box half width in x and y (R)")
     ap.add_argument("--measure", action="store_true", help="after the run, print measure()")
     a = ap.parse_args(argv)
     opts = dict(OLD) if a.old else {}
@@ -198,8 +201,9 @@ def main(argv=None) -> None:
     if a.no_bound:
         opts["bound_in_field"] = False
     print(f"hover, h = {a.h}, {a.stations} stations, {a.steps} steps/rev, box bottom "
-          f"{a.depth} R below the disc, options {opts}")
-    res = run_hover(hover_config(a.h, n_stations=a.stations, depth=a.depth, **opts), a.revs,
+          f"{a.depth} R below the disc, x, y within +-{a.half_width} R, options {opts}")
+    res = run_hover(hover_config(a.h, n_stations=a.stations, depth=a.depth,
+                                 half_width=a.half_width, **opts), a.revs,
                     a.steps,
                     ct=a.ct, verbose=True)
     late = slice(min(7, a.revs - 1), a.revs)

@@ -121,7 +121,8 @@ def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
                          "inflow only (not V's perturbation)")
     if o.source == "deposit:staggered" and o.scheme != "staggered":
         raise ValueError(f"{who}: deposit_kernel='staggered' needs transport_scheme='staggered' "
-                         f"(scheme={o.scheme!r} transports a cell-centred field)")
+                         f"(scheme={o.scheme!r} transports a cell-centred field: give it "
+                         "deposit_kernel='cic', or 'solenoidal' for 'curl')")
     if o.scheme == "staggered" and o.project_interval > 0.0:
         raise ValueError(f"{who}: project_interval={o.project_interval!r} with "
                          "scheme='staggered': the face field keeps its compact divergence for "
@@ -267,7 +268,7 @@ class VorticitySolver:
         u = None if uniform is None else np.asarray(uniform, dtype=float)[:, None, None, None]
         carry = _Carrier(u, external, background, t)
         field = self.faces
-        if field is not None and not np.array_equal(omega, field.cells()):
+        if field is not None and not np.array_equal(omega, field.cells(), equal_nan=True):
             raise ComponentError(f"{self.who}: omega is not the cell average of the solver's "
                                  "face field: with scheme='staggered' the face field is the "
                                  "state (set it through set_state), omega only its image")

@@ -10,8 +10,12 @@
 - v_ext: the external velocity on the exchange lattice (V's v_lattice), trilinearly spread to the
   grid, added to the convecting velocity whenever it is not zero (levels 0 and 1 connect it;
   at levels 2 and 3 it stays zero and costs nothing).
-- Transport: WAF advection + stretching (components/vtm/transport.py), zero vorticity entering
-  through inflow faces, zero-gradient outflow (vorticity leaves the grid).
+- Transport: by default the staggered scheme (components/vtm/staggered.py): omega on the cell
+  faces, d omega/dt = curl(v x omega) with upwinded edge fluxes, so the field's compact
+  divergence never changes and free + bound vortex have none (docs/wake.md "Staggered
+  vorticity"); or split WAF advection + stretching (transport_scheme="waf",
+  components/vtm/transport.py). Zero vorticity entering through inflow faces, zero-gradient
+  outflow (vorticity leaves the grid).
 
 One communication step [t, t + dt] (do_step) is one call of the shared solver
 (components/vtm/solver.py, W's configuration: ``solver_options``):
@@ -22,14 +26,14 @@ One communication step [t, t + dt] (do_step) is one call of the shared solver
    vortices move the fastest vorticity in the grid.
 2. Each sub-step [s0, s1] (fractions of dt): deposit the trailed vorticity of the first half
    [s0, sm] of every node's path (and, in the first sub-step, the shed vorticity at x0), one
-   transport step S(h/2) A(h) S(h/2) with v = -mu x + v(omega_W) [+ v_ext], v(omega_W) taken at
-   mid-sub-step (a predictor, or extrapolated: second order in the omega -> v coupling), then
-   deposit the second half [sm, s1]. The deposit is discretely solenoidal (see
-   components/vtm/deposition.py) with deposit_kernel="solenoidal", which the transport's
-   conservative stretching needs; the default is CIC with the gradient stretching (narrower,
-   see docs/wake.md "Forward flight"). Every project_interval of time omega + bound is
-   replaced by curl v(omega + bound) (discretely solenoidal), and the bound vortex taken off
-   again.
+   transport step (staggered: Heun steps of the face field; waf: S(h/2) A(h) S(h/2)) with
+   v = -mu x + v(omega_W) [+ v_ext], v(omega_W) taken at mid-sub-step (a predictor, or
+   extrapolated: second order in the omega -> v coupling), then deposit the second half
+   [sm, s1]. The staggered deposit puts each filament on the faces with an exactly
+   telescoping divergence, closed by the bound vortex deposited the same way; the cell-centred
+   schemes take CIC (with the gradient stretching) or the solenoidal kernel (components/vtm/
+   deposition.py). Only with a cell-centred scheme, every project_interval of time omega +
+   bound may be replaced by curl v(omega + bound), and the bound vortex taken off again.
 3. Outputs at t + dt: v(omega_W) (recomputed after the last deposit, and reused as the first
    sub-step's velocity of the next step) interpolated at probe_x, which A published for t + dt,
    and averaged over a lattice cell around each lattice node (no tip-vortex aliasing).
@@ -98,21 +102,24 @@ class WakeConfig(ExchangeLatticeConfig):
     stretching: str = param("gradient", "", "stretching term of the transport: 'gradient' "
                             "(omega.grad)v or 'conservative' d(omega_j v)/dx_j (see "
                             "docs/wake.md, forward flight)", choices=STRETCHING)
-    transport_scheme: str = param("waf", "", "transport scheme: 'waf' (split WAF advection "
-                                  "with the stretching term around it), 'curl' (flux-CT curl "
-                                  "form, keeps div omega) or 'staggered' (face-centred omega, "
-                                  "constrained transport; with deposit_kernel='staggered' and "
-                                  "project_interval=0; docs/wake_transport.md)",
-                                  choices=SCHEMES)
+    transport_scheme: str = param("staggered", "", "transport scheme: 'staggered' (face-centred "
+                                  "omega, constrained transport, solenoidal with the bound "
+                                  "vortex by construction; with deposit_kernel='staggered' and "
+                                  "project_interval=0), 'waf' (split WAF advection with the "
+                                  "stretching term around it, the default before 2026-12-23: "
+                                  "with deposit_kernel='cic' and project_interval=pi) or 'curl' "
+                                  "(flux-CT curl form, with deposit_kernel='solenoidal'); "
+                                  "docs/wake.md 'Staggered vorticity'", choices=SCHEMES)
     mu: float = param(0.0, "OmegaR", "advance ratio: free stream (-mu, 0, 0)")
     snapshot_dir: str = param("", "", "directory for .vti snapshots ('' = none)")
     snapshot_every: int = param(0, "1", "write a snapshot every this many steps (0 = never)")
-    project_interval: float = param(3.141592653589793, "1/Omega", "replace omega + bound by "
-                                    "curl v(omega + bound) (solenoidal projection, "
-                                    "VorticityTransport.project) at the end of the step that "
-                                    "reaches every multiple of this time (default half a "
-                                    "revolution: without it the h = 0.1 hover wake still bursts "
-                                    "at the hub, docs/wake.md 'Projection'; 0 = never)")
+    project_interval: float = param(0.0, "1/Omega", "replace omega + bound by curl v(omega + "
+                                    "bound) (the curl v projection, VorticityTransport.project) "
+                                    "at the end of the step that reaches every multiple of this "
+                                    "time, 0 = never. The staggered scheme refuses it (its field "
+                                    "is solenoidal and does not burst); the 'waf' scheme needs "
+                                    "pi (half a revolution) or its h = 0.1 hover wake bursts at "
+                                    "the hub, docs/wake.md 'Projection'")
     bound_in_field: bool = param(True, "", "add the blades' bound vortex (deposited at the "
                                  "blades' current position) to every velocity solve, so that "
                                  "the field the wake moves in is closed at the blades "
@@ -131,9 +138,10 @@ class WakeConfig(ExchangeLatticeConfig):
                           "(components/vtm/solver.py): 'midpoint' predictor or 'extrapolated' "
                           "from the two previous sub-steps", choices=COUPLINGS)
     deposit_piece: float = param(0.25, "h", "longest piece of a deposited filament, in cells")
-    deposit_kernel: str = param("cic", "", "assignment of deposited filaments to cells "
-                                "('staggered' to faces, for transport_scheme='staggered'; see "
-                                "components/vtm/deposition.py)", choices=KERNELS)
+    deposit_kernel: str = param("staggered", "", "assignment of deposited filaments to the "
+                                "grid: 'staggered' to faces (transport_scheme='staggered' takes "
+                                "only this one), 'cic' or 'solenoidal' to cells (for 'waf' and "
+                                "'curl'); components/vtm/deposition.py", choices=KERNELS)
     # float32: v changes by a relative ~1e-7 and every accuracy test keeps its tolerance
     # (docs/wake_velocity.md), at 0.57-0.59 of the float64 solve's time
     velocity_precision: str = param("float32", "", "floating-point precision of the "

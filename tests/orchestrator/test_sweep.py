@@ -449,7 +449,13 @@ def test_nan_in_the_wake_vorticity_is_a_failure_row_and_the_sweep_goes_on(tmp_pa
 
     def poisoned(self, t, dt):
         if self.config.mu == 0.1 and t > T_FAULT:
-            self.omega.flat[self.omega.size // 2] = float("nan")
+            # the state W transports: the face field (staggered scheme, whose cell average is
+            # omega), else the cells
+            faces = self.solver.faces
+            field = self.omega if faces is None else faces.faces[0]
+            field.flat[field.size // 2] = float("nan")
+            if faces is not None:
+                faces.cells(self.omega)
         return step(self, t, dt)
 
     monkeypatch.setattr(WakeComponent, "do_step", poisoned)

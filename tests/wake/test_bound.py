@@ -159,10 +159,11 @@ def test_transport_velocity_has_zero_face_divergence():
     assert d4 > 1e-3
 
 
-def _hover_20_revolutions(cfg, label: str):
-    """run_hover at C_T = 0.02 for 20 revolutions: the largest |omega| of revolutions 1-7 and
-    of 8-20, and each inflow's largest deviation over 8-20 from its mean there."""
-    res = run_hover(cfg, revs=20, ct=0.02)
+def _hover_20_revolutions(cfg, label: str, revs: int = 20):
+    """run_hover at C_T = 0.02 for 20 revolutions (or revs): the largest |omega| of revolutions
+    1-7 and of 8 to the end, and each inflow's largest deviation over 8 to the end from its
+    mean there."""
+    res = run_hover(cfg, revs=revs, ct=0.02)
     early, late = res["max_omega"][:7].max(), res["max_omega"][7:].max()
     dev = {k: np.abs(res[k][7:] / res[k][7:].mean() - 1).max() for k in ("probe", "disc")}
     print(f"{label}: max|omega| late {late:.3f} early {early:.3f}; inflow deviation probe "
@@ -171,22 +172,35 @@ def _hover_20_revolutions(cfg, label: str):
     return early, late, dev
 
 
-@pytest.mark.parametrize("project_interval", [math.pi, 0.0])
-def test_hover_wake_stays_bounded_and_stationary(project_interval):
+#: W's configuration before the staggered scheme became the default
+CELL_CENTRED = dict(transport_scheme="waf", deposit_kernel="cic", project_interval=math.pi)
+
+
+@pytest.mark.parametrize("options,revs,box", [
+    pytest.param(CELL_CENTRED, 20, {}, id="waf-projection-pi"),
+    pytest.param({**CELL_CENTRED, "project_interval": 0.0}, 20, {}, id="waf-no-projection"),
+    pytest.param({}, 40, dict(depth=4.6, half_width=2.4), id="staggered-40-revolutions"),
+])
+def test_hover_wake_stays_bounded_and_stationary(options, revs, box):
     # Prescribed hover rotor (3 blades, uniform Gamma on r in [0.2, 1], C_T = 0.02 so that the
     # wake reaches the bottom face 2.6 R below the disc in ~3.6 revolutions and leaves), h = 0.2,
-    # 10 stations, 36 steps a revolution, 20 revolutions, with the default projection and
-    # without it (the closed field alone). Expected: no burst, i.e. max|omega| over revolutions
-    # 8-20 at most 1.5 times the start-up's (revolutions 1-7); the wake stationary: each
-    # revolution's mean inflow, at the blades and over the disc, within 2 % of the mean of
-    # revolutions 8-20. What this grid cannot show: the hub-vortex bursts the projection is kept
-    # for appear at h = 0.1 only (old configuration without projection: max|omega| 40 at
-    # revolution 8; this configuration without projection 80 at revolution 10; neither
-    # bursts at h = 0.2): scenarios/hover_wake.py, numbers in docs/wake.md "Projection".
-    # Measured: projection pi: max 1.01 / 1.02 (late / early), inflow within 1.7 %;
-    # none: 2.90 / 3.15, within 0.5 %.
-    cfg = hover_config(0.2, n_stations=10, project_interval=project_interval)
-    early, late, dev = _hover_20_revolutions(cfg, f"projection {project_interval:.3g}")
+    # 10 stations, 36 steps a revolution. Expected: no burst, i.e. max|omega| from revolution 8
+    # on at most 1.5 times the start-up's (revolutions 1-7); the wake stationary: each
+    # revolution's mean inflow, at the blades and over the disc, within 2 % of the mean from
+    # revolution 8 on.
+    # - The split WAF scheme for 20 revolutions, with its projection every pi and without it
+    #   (the closed field alone). What this grid cannot show: the hub-vortex bursts the
+    #   projection is kept for appear at h = 0.1 only (without projection max|omega| 80 at
+    #   revolution 10; no burst at h = 0.2): scenarios/hover_wake.py, docs/wake.md
+    #   "Projection". Measured: projection pi: max 1.01 / 1.46 (late / early), inflow within
+    #   1.7 %; none: 2.91 / 4.61, within 0.5 %.
+    # - W's default, the staggered scheme, for 40 revolutions in a box 4.6 R deep and 2.4 R
+    #   wide each side: measured 3.08 / 2.13, probe 0.39 %, disc 0.46 % over revolutions 8-40.
+    #   The box's width is what keeps it stationary: 1.6 R each side (0.6 R beyond the tips)
+    #   lets the inflow rise by 6.4 % (probe) and 8.1 % (disc) over revolutions 8-40, 2.0 R
+    #   gives 0.50 % / 0.71 % (docs/wake.md "Staggered vorticity", the hover drift).
+    cfg = hover_config(0.2, n_stations=10, **box, **options)
+    early, late, dev = _hover_20_revolutions(cfg, f"{options or 'staggered'}", revs)
     assert late <= 1.5 * early
     assert dev["probe"] < 0.02 and dev["disc"] < 0.02
 
@@ -213,15 +227,14 @@ def test_hover_wake_without_projection_has_no_burst_with_the_curl_scheme():
 
 
 def test_hover_wake_has_no_burst_with_the_staggered_scheme():
-    # The same with the face-centred field (docs/wake.md "Staggered vorticity"), which has no
-    # projection to turn off: free + bound vortex have no divergence at all, and the curl form
-    # cannot create circulation through a plane. In the test's 2.6 R box (h = 0.1, 20
-    # stations, C_T = 0.02). Measured: max|omega| 4.14 / 4.52 (revolutions 8-20 / 1-7), probe
-    # 0.87 %, disc 0.66 %, kappa 1.103. Not hidden: in the 4.6 R box its inflow rises about
-    # 0.3 % a revolution (disc 2.2 % over revolutions 8-20, 4.1 % over 8-32), a drift whose
-    # source is not found yet; that is why the scheme is not the default.
-    cfg = hover_config(0.1, n_stations=20, transport_scheme="staggered",
-                       deposit_kernel="staggered", project_interval=0.0)
+    # The same with W's default, the face-centred field (docs/wake.md "Staggered vorticity"),
+    # which has no projection to turn off: free + bound vortex have no divergence at all, and
+    # the curl form cannot create circulation through a plane. In the test's 2.6 R box (h =
+    # 0.1, 20 stations, C_T = 0.02). Measured: max|omega| 4.14 / 4.52 (revolutions 8-20 / 1-7),
+    # probe 0.87 %, disc 0.66 %, kappa 1.103. In a box 4.6 R deep and 2.4 R wide each side
+    # (2.2 times the cells), over 32 revolutions: probe 0.56 %, disc 0.60 % over revolutions
+    # 8-32 (1.6 R wide: 3.3 % / 4.1 %, the narrow box's drift).
+    cfg = hover_config(0.1, n_stations=20)
     early, late, dev = _hover_20_revolutions(cfg, "staggered scheme, h = 0.1")
     _assert_no_burst_and_stationary(early, late, dev)
 

@@ -11,6 +11,7 @@ import pytest
 from components.common import ComponentError
 from components.rotor import rigid_blade_points
 from components.vtm.deposition import deposit_filaments
+from components.vtm.staggered import StaggeredVorticity
 from components.wake import WakeComponent, WakeConfig
 
 # A small grid around the disc (h = 0.1): x, y in [-1.2, 1.2], z in [-0.8, 0.8]; the lattice
@@ -27,20 +28,37 @@ def small(**kw):
 
 
 def ring(comp, gamma=0.1, radius=0.5, centre=(0.0, 0.0, 0.0), n=200):
-    """A vortex ring in a plane z = const, circulation +gamma about +z (self-induced motion +z)."""
+    """A vortex ring in a plane z = const, circulation +gamma about +z (self-induced motion +z),
+    in the representation comp's transport scheme holds: a face field (StaggeredVorticity,
+    staggered deposit) for "staggered", a cell field (solenoidal deposit) for the others."""
     th = np.linspace(0, 2 * np.pi, n + 1)
     p = np.stack([radius * np.cos(th), radius * np.sin(th), 0 * th], 1) + np.asarray(centre)
+    if comp.config.transport_scheme == "staggered":
+        field = StaggeredVorticity(comp.grid)
+        deposit_filaments(field, comp.grid, p[:-1], p[1:], np.full(n, gamma), kernel="staggered")
+        return field
     omega = comp.grid.zeros()
     deposit_filaments(omega, comp.grid, p[:-1], p[1:], np.full(n, gamma))
     return omega
 
 
-def start_with(comp, omega):
+def start_with(comp, field):
+    """comp initialised at t = 0 holding ``field`` (what ``ring`` returns)."""
     comp.initialize(0.0)
     st = comp.get_state()
-    st["omega"] = omega
+    if isinstance(field, StaggeredVorticity):
+        st["solver"]["faces"] = field.get_state()
+        field = field.cells()
+    st["omega"] = field
     del st["outputs"]
     comp.set_state(st)
+
+
+#: W's configuration before the staggered scheme became the default (split WAF, CIC deposit,
+#: the curl v projection every half revolution)
+CELL_CENTRED = dict(transport_scheme="waf", deposit_kernel="cic", project_interval=np.pi)
+#: the transport schemes a component-level test runs with: W's default and the split WAF one
+SCHEMES = [pytest.param(dict(), id="staggered"), pytest.param(CELL_CENTRED, id="waf")]
 
 
 def centroid(comp):
@@ -102,35 +120,40 @@ def test_external_convection_needs_lattice_over_grid():
         comp.do_step(0.1, 0.1)
 
 
-def test_cfl_substepping_matches_small_steps():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_cfl_substepping_matches_small_steps(scheme):
     # A vortex ring (Gamma 0.1, radius 0.5) in the free stream mu = 0.3: one communication step
     # dt = 1 needs ceil(max|v| dt / (cfl h)) = 8 sub-steps (|v| ~ 0.3 + 0.07), the result must be
     # finite and agree with the same integration in small steps. References: 20 steps of 0.05
     # and 40 of 0.025 (each a single sub-step). The ring moves with the free stream (its
     # self-induced speed is along +z): x_c = -mu t. The |omega|-weighted centroid is not an
-    # invariant of a limited (WAF) scheme; pure advection of this ring by the transport alone at
-    # -mu gives -0.2943 (0.06 h short), so the centroids are required within 0.1 h of -0.3 and
-    # within 0.05 h of each other.
-    cfg = small(mu=0.3)
+    # invariant of a limited scheme; pure advection of this ring by the transport alone at
+    # -mu gives -0.2943 (WAF, 0.06 h short; the staggered scheme's runs end 0.086 h short, its
+    # reconstruction's start-up lag, test_external_velocity_convects_the_wake), so the
+    # centroids are required within 0.1 h of -0.3 and within 0.05 h of each other.
+    cfg = small(mu=0.3, **scheme)
     runs = {}
-    for dt, n in ((1.0, 1), (0.05, 20), (0.025, 40)):
+    # the staggered scheme's unsplit Courant limit (2 sum |v_i| dt / h <= cfl) halves the step
+    # each reference needs to be one sub-step
+    fine_dt = 0.025 if cfg.transport_scheme == "staggered" else 0.05
+    for dt, n in ((1.0, 1), (fine_dt, round(1 / fine_dt)), (fine_dt / 2, round(2 / fine_dt))):
         comp = WakeComponent(cfg)
         start_with(comp, ring(comp))
         c0 = centroid(comp)
         for k in range(n):
             comp.do_step(dt * k, dt)
         runs[dt] = (comp, centroid(comp) - c0)
-    big, fine, finer = runs[1.0][0], runs[0.05][0], runs[0.025][0]
+    big, fine, finer = (runs[dt][0] for dt in runs)
     assert big.diagnostics["substeps"] >= 7
     assert fine.diagnostics["max_substeps_used"] == 1
     assert np.all(np.isfinite(big.omega))
     h = cfg.grid_h
     for dt, (_, shift) in runs.items():
         assert abs(shift[0] + 0.3) < 0.1 * h, (dt, shift)
-    assert abs(runs[1.0][1][0] - runs[0.05][1][0]) < 0.05 * h
-    # L2 distance to the finest run: the sub-stepped big step (Courant 0.47) must be within the
-    # scheme's time-step error (measured 0.077; 0.018 for the Courant-0.19 run) and the smaller
-    # step closer: convergence, not a coincidence.
+    assert abs(runs[1.0][1][0] - runs[fine_dt][1][0]) < 0.05 * h
+    # L2 distance to the finest run: the sub-stepped big step must be within the scheme's
+    # time-step error (WAF, Courant 0.47: measured 0.031, 0.007 for the Courant-0.19 run;
+    # staggered: 0.005 and 0.001) and the smaller step closer: convergence, not a coincidence.
     norm = np.linalg.norm(finer.omega)
     e_big = np.linalg.norm(big.omega - finer.omega) / norm
     e_fine = np.linalg.norm(fine.omega - finer.omega) / norm
@@ -138,13 +161,14 @@ def test_cfl_substepping_matches_small_steps():
           f"e_fine {e_fine:.4f}, shifts {[round(v[1][0], 4) for v in runs.values()]}")
     assert e_fine < e_big < 0.1
     # too many sub-steps needed: refuse, naming the time
-    capped = WakeComponent(small(mu=0.3, max_substeps=2))
+    capped = WakeComponent(small(mu=0.3, max_substeps=2, **scheme))
     start_with(capped, ring(capped))
     with pytest.raises(ComponentError, match=r"t=0\b.*max_substeps=2"):
         capped.do_step(0.0, 1.0)
 
 
-def test_external_velocity_convects_the_wake():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_external_velocity_convects_the_wake(scheme):
     # A uniform v_ext = (0, 0, -0.2) on the lattice, spread to the grid, must convect omega_W
     # (levels 0, 1 connect V's v_lattice to it), and v_ext = 0 (levels 2, 3: unconnected) must
     # leave the ring put. A weak ring (Gamma = 1e-3, self-induced speed ~ 4e-4) isolates the
@@ -155,24 +179,34 @@ def test_external_velocity_convects_the_wake():
     T = 1.0
     shifts = {}
     for flag in (True, False):
-        comp = WakeComponent(small())
+        comp = WakeComponent(small(**scheme))
         start_with(comp, ring(comp, gamma=1e-3))
         comp.inputs["v_ext"].reshape(-1, 3)[:, 2] = -0.2 if flag else 0.0
         c0 = centroid(comp)
         for n in range(5):
             comp.do_step(0.2 * n, 0.2 * T)
         shifts[flag] = centroid(comp) - c0
-    ref = WakeComponent(small())
-    ref.omega[...] = ring(ref, gamma=1e-3)
+    ref = WakeComponent(small(**scheme))
+    start_with(ref, ring(ref, gamma=1e-3))
     vel = ref.grid.zeros()
     vel[2] = -0.2
     c0 = centroid(ref)
     for _ in range(5):
-        ref.solver.transport.advect(ref.omega, vel, 0.2 * T)
+        if ref.solver.faces is None:
+            ref.solver.transport.advect(ref.omega, vel, 0.2 * T)
+        else:
+            ref.solver.transport.step_staggered(ref.solver.faces, vel, 0.2 * T)
+            ref.solver.faces.cells(ref.omega)
     pure = centroid(ref)[2] - c0[2]
     print(f"external convection: on {shifts[True][2]:.5f}, off {shifts[False][2]:.5f}, "
           f"pure advection {pure:.5f}")
-    assert abs(pure + 0.2) < 0.02 * 0.1
+    # the transport alone: WAF moves the ring's centroid by -0.2001; the staggered scheme's MUSCL
+    # reconstruction shifts a two-cell (CIC-wide) profile back by a fraction of a cell while it
+    # adjusts to its travelling shape, then carries it at the flow's speed (the same
+    # reconstruction and Heun steps in 1-D, a hat centred on a face: 0.041 cells behind after
+    # 2 cells of travel, 0.046 after 10, the speed then exact to 0.2 % over 100 cells; here
+    # -0.1958, 0.042 h behind)
+    assert abs(pure + 0.2) < (0.05 if ref.solver.faces is not None else 0.02) * 0.1
     assert abs(shifts[True][2] - pure) < 1e-3
     assert abs(shifts[False][2]) < 1e-3
 
@@ -298,7 +332,9 @@ def test_wake_velocity_on_the_lattice_is_continuous_across_the_grid_edge():
 
     cfg = small(lattice_origin_x=0.0, lattice_origin_y=0.6, lattice_origin_z=0.4,
                 lattice_spacing=0.1, lattice_nx=31, lattice_ny=2, lattice_nz=2,
-                lattice_far_field=True)
+                lattice_far_field=True, **CELL_CENTRED)
+    # no transport step is taken: the cell-centred configuration only gives the ring of the
+    # solenoidal kernel, on which the numbers below were measured
     comp = WakeComponent(cfg)
     start_with(comp, ring(comp, gamma=0.1, radius=0.4, centre=(0.6, 0.0, 0.0)))
     v_lat = comp.outputs["v_lattice"].reshape(31, 2, 2, 3)[:, 0, 0]
@@ -326,15 +362,17 @@ def test_wake_velocity_on_the_lattice_is_continuous_across_the_grid_edge():
     assert step < 0.01
 
 
-def test_outflow_diagnostic_counts_the_vorticity_that_leaves():
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_outflow_diagnostic_counts_the_vorticity_that_leaves(scheme):
     # A weak ring (Gamma 1e-3: self-induced speed 4e-4, negligible) carried out of the small
     # grid through its rear face by the free stream mu = 0.3 (2 R of travel from x = 0.5 to
     # beyond x = -1.2): what the box loses must be what the outflow diagnostic counts. Measured
-    # 1.081 of the initial integral of |omega|: while the ring is inside, that integral holds
-    # to 0.3 %; when the ring reaches the outflow face it grows by up to 10 % in the boundary
-    # cells (the outflow face's own artefact, docs/wake_transport.md) before leaving, and the
-    # diagnostic counts what leaves; tolerance 10 %.
-    comp = WakeComponent(small(mu=0.3))
+    # 1.048 of the initial integral of |omega| with WAF (0.962 with the staggered scheme): while
+    # the ring is inside, that integral holds to 0.3 %; when the ring reaches the outflow face
+    # it grows by up to 10 % in the boundary cells (the outflow face's own artefact,
+    # docs/wake_transport.md) before leaving, and the diagnostic counts what leaves; tolerance
+    # 10 %.
+    comp = WakeComponent(small(mu=0.3, **scheme))
     start_with(comp, ring(comp, gamma=1e-3, radius=0.3, centre=(0.5, 0.0, 0.0)))
     l1 = np.sqrt((comp.omega ** 2).sum(axis=0)).sum() * comp.grid.cell_volume
     for n in range(10):

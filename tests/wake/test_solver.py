@@ -39,17 +39,28 @@ def test_accepted_combinations():
 
 def test_components_are_configurations_of_the_one_solver():
     # docs/wake.md said CIC with conservative stretching "must not be used"; W now refuses it
+    waf = dict(transport_scheme="waf", deposit_kernel="cic", project_interval=3.141592653589793)
     with pytest.raises(ValueError, match="deposit_kernel='cic'"):
-        WakeComponent.validate_config(WakeConfig(stretching="conservative"))
+        WakeComponent.validate_config(WakeConfig(stretching="conservative", **waf))
     WakeComponent.validate_config(WakeConfig(stretching="conservative",
-                                             deposit_kernel="solenoidal"))
+                                             **{**waf, "deposit_kernel": "solenoidal"}))
+    # the former defaults stay a valid configuration; the staggered scheme refuses the others'
+    # deposit and the projection, naming what to give instead
+    WakeComponent.validate_config(WakeConfig(**waf))
+    with pytest.raises(ValueError, match="deposit_kernel='staggered' needs "
+                       "transport_scheme='staggered'.*give it deposit_kernel='cic'"):
+        WakeComponent.validate_config(WakeConfig(transport_scheme="waf"))
+    with pytest.raises(ValueError, match="project_interval=3.14.*use project_interval=0"):
+        WakeComponent.validate_config(WakeConfig(project_interval=3.14))
     w, v = WakeConfig(), VortexConfig()
     ow, ov = WakeComponent.solver_options(w), VortexComponent.solver_options(v)
-    # one set of numerics: the same stretching form and coupling by default; V never projects
+    # one set of numerics: the same stretching form and coupling by default (the staggered
+    # scheme has no separate stretching term: its curl form holds it); neither projects
     assert (ow.stretching, ow.coupling) == (ov.stretching, ov.coupling) == ("gradient",
                                                                             "extrapolated")
-    assert ow.source == "deposit:cic" and ov.source == "perturbation"
-    assert ov.project_interval == 0.0 and ow.project_interval > 0.0
+    assert ow.scheme == "staggered" and ov.scheme == "waf"
+    assert ow.source == "deposit:staggered" and ov.source == "perturbation"
+    assert ov.project_interval == 0.0 and ow.project_interval == 0.0
     # W moves its wake with the second-order curl (face velocities of zero discrete
     # divergence), V keeps the fourth-order one (docs/wake.md "Velocity")
     assert (ow.curl_order, ov.curl_order) == (2, 4)
