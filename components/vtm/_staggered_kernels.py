@@ -44,31 +44,6 @@ def _cl(i, n):
     return 0 if i < 0 else (n - 1 if i > n - 1 else i)
 
 
-@njit(cache=True)
-def _q(W, c, i, j, k, v, nx, ny, nz):
-    """Component c's face array W at (i, j, k), with the ghost rule (module docstring) along
-    the axes transverse to c."""
-    if c != 0 and (i < 0 or i > nx - 1):
-        b = 0 if i < 0 else nx - 1
-        un = v[0, b, _cl(j, ny), _cl(k, nz)]
-        if (i < 0 and un >= 0.0) or (i > nx - 1 and un <= 0.0):
-            return 0.0
-        i = b
-    if c != 1 and (j < 0 or j > ny - 1):
-        b = 0 if j < 0 else ny - 1
-        un = v[1, _cl(i, nx), b, _cl(k, nz)]
-        if (j < 0 and un >= 0.0) or (j > ny - 1 and un <= 0.0):
-            return 0.0
-        j = b
-    if c != 2 and (k < 0 or k > nz - 1):
-        b = 0 if k < 0 else nz - 1
-        un = v[2, _cl(i, nx), _cl(j, ny), b]
-        if (k < 0 and un >= 0.0) or (k > nz - 1 and un <= 0.0):
-            return 0.0
-        k = b
-    return W[i, j, k]
-
-
 @njit(cache=True, inline="always")
 def _vmean(v, a, i0, j0, k0, i1, j1, k1, nx, ny, nz):
     i0, i1 = _cl(i0, nx), _cl(i1, nx)
