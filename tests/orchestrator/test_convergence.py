@@ -213,6 +213,24 @@ def test_the_domain_doubling_scenario_doubles_the_wake_behind_and_below_the_disc
     assert d1["W"]["grid_h"] == 0.1
 
 
+
+def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_scheme():
+    # scenarios/convergence_low_speed.toml (issue 10 item 6 on the staggered default): h 0.2 and
+    # 0.1 in D1, the domain doubled behind and below the disc at h 0.2 (as convergence_domain's
+    # D2), the step halved at h 0.2; W on its defaults, so the study follows the default scheme
+    s = load_scenario(ROOT / "scenarios" / "convergence_low_speed.toml")
+    assert {(c.level, c.mu) for c in s.cases} == {(0, 0.05), (1, 0.05)}
+    by = {c.axes["variant"]: c.resolved for c in s.cases}
+    assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144"}
+    d1, d2 = by["h0.2"]["params"], by["h0.2_D2"]["params"]
+    for comp in ("W", "V"):
+        assert d1[comp]["grid_h"] == d2[comp]["grid_h"]
+        assert -d2[comp]["grid_x0"] >= 2 * -d1[comp]["grid_x0"]
+        assert -d2[comp]["grid_z0"] >= 1.9 * -d1[comp]["grid_z0"]
+        assert by["h0.2_spr144"]["params"][comp] == d1[comp]
+    assert "transport_scheme" not in d1["W"] or d1["W"]["transport_scheme"] == "staggered"
+    assert by["h0.2_spr144"]["time"]["steps_per_rev"] == 2 * by["h0.2"]["time"]["steps_per_rev"]
+
 # -- the command on a toy sweep --------------------------------------------------------------------
 
 def test_encounter_convergence_tabulates_a_toy_sweep(tmp_path, capsys):
