@@ -175,11 +175,14 @@ class ComponentSlave(Fmi2Slave):
         self._error(msg)
 
     def _check_parameters(self, where: str) -> None:
-        """Validate the parameters as they stand now, at the fmi2Set* that changed them (the
-        earliest call the standard allows). pythonfmu lets the call return only fmi2OK, so this
-        is a logged error; a later set before fmi2ExitInitializationMode may still cure it
-        (one range depends on another field: root_cutout >= hinge_offset), which is why the
-        component is built, and the failure made final, only at initialisation."""
+        """Validate the parameters as the importer left them when it entered initialisation
+        mode, the first call after which no more of them come from a plain fmi2Set* sequence.
+        Checking at each fmi2Set* (before 2026-12-24) reported states no one meant: an importer
+        sets parameters one at a time or one type at a time, and a grid refined in one box
+        (grid_h before grid_ny, or the other way round when coarsening) spans a wrong extent in
+        between, which every set logged as an error. pythonfmu lets the call return only fmi2OK,
+        so this is a logged error; a set in initialisation mode may still cure it, which is why
+        the component is built, and the failure made final, only at fmi2ExitInitializationMode."""
         try:
             config = self.component_cls.Config(**self._config_values())
             self.component_cls.validate_config(config)
@@ -255,6 +258,8 @@ class ComponentSlave(Fmi2Slave):
         self._phase = "init"
         if self._failed:
             self._error(self._failed)
+        elif self._params_dirty:
+            self._check_parameters("fmi2EnterInitializationMode")
 
     def exit_initialization_mode(self):
         try:
@@ -345,11 +350,10 @@ class ComponentSlave(Fmi2Slave):
                         f"{self._phase}; value ignored")
         return ok
 
-    def _mark_dirty(self, idx, where: str):
+    def _mark_dirty(self, idx):
         codes = self._kind_code[idx]
         if (codes == 1).any() or self._sets_field[idx].any():
             self._params_dirty = True
-            self._check_parameters(where)
         if (codes == 2).any():
             self._inputs_dirty = True
 
@@ -366,7 +370,7 @@ class ComponentSlave(Fmi2Slave):
             else:
                 self._real[pos[ok]] = vals[ok]
             if self._phase != "step":
-                self._mark_dirty(idx[ok], "fmi2SetReal")
+                self._mark_dirty(idx[ok])
         except Exception as exc:
             self._error(f"fmi2SetReal: {exc!r}")
 
@@ -390,7 +394,7 @@ class ComponentSlave(Fmi2Slave):
                 if good:
                     self._other[vr] = conv(value)
             if self._phase != "step":
-                self._mark_dirty(idx[ok], f"fmi2Set{vtype}")
+                self._mark_dirty(idx[ok])
         except Exception as exc:
             self._error(f"fmi2Set{vtype}: {exc!r}")
 

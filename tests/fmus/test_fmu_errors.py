@@ -2,8 +2,10 @@
 
 pythonfmu 0.7 lets a Python slave return only fmi2OK, or fmi2Discard from fmi2DoStep (measured:
 exit_initialization_mode returning False still gives fmi2OK, raising gives fmi2Fatal). So an
-invalid parameter is logged as an error at the fmi2Set* that set it, again at
-fmi2ExitInitializationMode, and refused with fmi2Discard at the first fmi2DoStep; every such
+invalid parameter is logged as an error at fmi2EnterInitializationMode (the parameters as the
+importer left them: not at each fmi2Set*, where a grid refined one field at a time passes through
+states no one meant), again at fmi2ExitInitializationMode, and refused with fmi2Discard at the
+first fmi2DoStep; every such
 message also goes to stderr as one line, for importers that instantiated with logging off.
 The orchestrator reports a missing, corrupted or foreign FMU in one line naming the file.
 """
@@ -24,18 +26,21 @@ from orchestrator.master import FmiLog, FmiNode, FmuLoadError
 
 
 @pytest.mark.parametrize("logging_on", [True, False])
-def test_invalid_parameter_reported_at_the_set(logging_on, session_factory, fmu_dir, capfd):
+def test_invalid_parameter_reported_at_initialisation(logging_on, session_factory, fmu_dir,
+                                                     capfd):
     _component("Rotor")
     sess = session_factory(build_fmu("Rotor", SMALL_BUILD, fmu_dir), logging_on=logging_on)
     capfd.readouterr()
     sess.fmu.setReal([sess.vr["solidity"]], [-0.05])
-    at_set = capfd.readouterr().err
-    assert "fmi2SetReal" in at_set and "solidity=-0.05" in at_set, at_set
-    assert len(at_set.strip().splitlines()) == 1
-    if logging_on:
-        assert any("fmi2SetReal" in m and "solidity=-0.05" in m for m in sess.errors())
+    assert capfd.readouterr().err == ""  # a later set may still cure it
     sess.fmu.setupExperiment(startTime=0.0)
     sess.fmu.enterInitializationMode()
+    at_enter = capfd.readouterr().err
+    assert "fmi2EnterInitializationMode" in at_enter and "solidity=-0.05" in at_enter, at_enter
+    assert len(at_enter.strip().splitlines()) == 1
+    if logging_on:
+        assert any("fmi2EnterInitializationMode" in m and "solidity=-0.05" in m
+                   for m in sess.errors())
     sess.fmu.exitInitializationMode()  # fmi2OK: pythonfmu cannot return fmi2Error here
     at_init = capfd.readouterr().err
     assert "fmi2ExitInitializationMode" in at_init and "solidity=-0.05" in at_init
@@ -47,10 +52,11 @@ def test_invalid_parameter_reported_at_the_set(logging_on, session_factory, fmu_
         assert sess.messages == []  # the FMI log stayed silent, as the importer asked
 
 
-def test_valid_again_before_initialisation(session_factory, fmu_dir):
-    # an invalid value cured before fmi2ExitInitializationMode: the FMU runs
+def test_valid_again_before_initialisation(session_factory, fmu_dir, capfd):
+    # an invalid value cured before fmi2EnterInitializationMode: the FMU runs, and says nothing
     _component("Rotor")
     sess = session_factory(build_fmu("Rotor", SMALL_BUILD, fmu_dir))
+    capfd.readouterr()
     sess.fmu.setReal([sess.vr["solidity"]], [-0.05])
     sess.fmu.setReal([sess.vr["solidity"]], [0.05])
     sess.fmu.setupExperiment(startTime=0.0)
@@ -58,6 +64,23 @@ def test_valid_again_before_initialisation(session_factory, fmu_dir):
     sess.fmu.exitInitializationMode()
     sess.fmu.doStep(0.0, DT)
     assert sess.get([sess.vr["psi"]])[0] == pytest.approx(DT)
+    assert capfd.readouterr().err == ""
+    assert sess.errors() == []
+
+
+def test_value_cured_in_initialisation_mode(session_factory, fmu_dir, capfd):
+    # a set in initialisation mode may still cure what entering it reported
+    _component("Rotor")
+    sess = session_factory(build_fmu("Rotor", SMALL_BUILD, fmu_dir))
+    sess.fmu.setReal([sess.vr["solidity"]], [-0.05])
+    sess.fmu.setupExperiment(startTime=0.0)
+    sess.fmu.enterInitializationMode()
+    capfd.readouterr()
+    sess.fmu.setReal([sess.vr["solidity"]], [0.05])
+    sess.fmu.exitInitializationMode()
+    sess.fmu.doStep(0.0, DT)
+    assert sess.get([sess.vr["psi"]])[0] == pytest.approx(DT)
+    assert capfd.readouterr().err == ""
 
 
 def test_non_finite_input_is_one_line(session_factory, fmu_dir, capfd):
