@@ -217,11 +217,12 @@ def test_the_domain_doubling_scenario_doubles_the_wake_behind_and_below_the_disc
 def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_scheme():
     # scenarios/convergence_low_speed.toml (issue 10 item 6 on the staggered default): h 0.2 and
     # 0.1 in D1, the domain doubled behind and below the disc at h 0.2 (as convergence_domain's
-    # D2), the step halved at h 0.2; W on its defaults, so the study follows the default scheme
+    # D2), the step halved and the window tripled at h 0.2; W on its defaults, so the study
+    # follows the default scheme
     s = load_scenario(ROOT / "scenarios" / "convergence_low_speed.toml")
     assert {(c.level, c.mu) for c in s.cases} == {(0, 0.05), (1, 0.05)}
     by = {c.axes["variant"]: c.resolved for c in s.cases}
-    assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144"}
+    assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144", "h0.2_w24"}
     d1, d2 = by["h0.2"]["params"], by["h0.2_D2"]["params"]
     for comp in ("W", "V"):
         assert d1[comp]["grid_h"] == d2[comp]["grid_h"]
@@ -230,6 +231,11 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
         assert by["h0.2_spr144"]["params"][comp] == d1[comp]
     assert "transport_scheme" not in d1["W"] or d1["W"]["transport_scheme"] == "staggered"
     assert by["h0.2_spr144"]["time"]["steps_per_rev"] == 2 * by["h0.2"]["time"]["steps_per_rev"]
+    # the long window starts where the h0.2 window starts: same spin-up, trim and settling
+    w8, w24 = by["h0.2"]["time"], by["h0.2_w24"]["time"]
+    assert (w8["window_revs"], w24["window_revs"]) == (8, 24)
+    assert {k: v for k, v in w8.items() if k != "window_revs"} == \
+        {k: v for k, v in w24.items() if k != "window_revs"}
 
 # -- the command on a toy sweep --------------------------------------------------------------------
 
