@@ -176,13 +176,14 @@ class ComponentSlave(Fmi2Slave):
 
     def _check_parameters(self, where: str) -> None:
         """Validate the parameters as the importer left them when it entered initialisation
-        mode, the first call after which no more of them come from a plain fmi2Set* sequence.
-        Checking at each fmi2Set* (before 2026-12-24) reported states no one meant: an importer
-        sets parameters one at a time or one type at a time, and a grid refined in one box
-        (grid_h before grid_ny, or the other way round when coarsening) spans a wrong extent in
-        between, which every set logged as an error. pythonfmu lets the call return only fmi2OK,
-        so this is a logged error; a set in initialisation mode may still cure it, which is why
-        the component is built, and the failure made final, only at fmi2ExitInitializationMode."""
+        mode, after the fmi2Set* calls of the instantiated state (FMI 2.0 allows more in
+        initialisation mode). Checking at each fmi2Set* (before 2026-12-24) reported states no
+        one meant: an importer sets parameters one at a time or one type at a time, and a grid
+        refined in one box (grid_h before grid_ny, or the other way round when coarsening) spans
+        a wrong extent in between, which every set logged as an error. pythonfmu lets the call
+        return only fmi2OK, so this is a logged error; a set in initialisation mode may still
+        cure it, which is why the component is built, and the failure made final, only at
+        fmi2ExitInitializationMode."""
         try:
             config = self.component_cls.Config(**self._config_values())
             self.component_cls.validate_config(config)

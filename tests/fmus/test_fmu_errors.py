@@ -5,8 +5,8 @@ exit_initialization_mode returning False still gives fmi2OK, raising gives fmi2F
 invalid parameter is logged as an error at fmi2EnterInitializationMode (the parameters as the
 importer left them: not at each fmi2Set*, where a grid refined one field at a time passes through
 states no one meant), again at fmi2ExitInitializationMode, and refused with fmi2Discard at the
-first fmi2DoStep; every such
-message also goes to stderr as one line, for importers that instantiated with logging off.
+first fmi2DoStep; every such message also goes to stderr as one line, for importers that
+instantiated with logging off.
 The orchestrator reports a missing, corrupted or foreign FMU in one line naming the file.
 """
 

@@ -213,7 +213,6 @@ def test_the_domain_doubling_scenario_doubles_the_wake_behind_and_below_the_disc
     assert d1["W"]["grid_h"] == 0.1
 
 
-
 def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_scheme():
     # scenarios/convergence_low_speed.toml (issue 10 item 6 on the staggered default): h 0.2 and
     # 0.1 in D1, the domain doubled behind and below the disc at h 0.2 (as convergence_domain's
@@ -236,6 +235,7 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
     assert (w8["window_revs"], w24["window_revs"]) == (8, 24)
     assert {k: v for k, v in w8.items() if k != "window_revs"} == \
         {k: v for k, v in w24.items() if k != "window_revs"}
+
 
 # -- the command on a toy sweep --------------------------------------------------------------------
 
