@@ -216,9 +216,12 @@ def plot_history_columns(path: Path, h: dict[str, np.ndarray], title: str, t_int
     return _save(fig, path)
 
 
-def plot_case_history(path: Path, rec, title: str, t_intro: float, timespec) -> Path:
-    return plot_history_columns(path, history_from_recorder(rec), title, t_intro,
-                                timespec.settle_revs, timespec.window_revs)
+def plot_case_history(path: Path, rec, title: str, t_intro: float, settle_revs: float,
+                      window_revs: float) -> Path:
+    """history.png of a case from its recorder; ``settle_revs``: the settle the case ran (the
+    summary's, longer than [time] settle_revs when it settled until stationary)."""
+    return plot_history_columns(path, history_from_recorder(rec), title, t_intro, settle_revs,
+                                window_revs)
 
 
 def redraw_histories(root: Path) -> list[Path]:
@@ -232,8 +235,9 @@ def redraw_histories(root: Path) -> list[Path]:
             continue
         m = json.loads(meta.read_text())
         t = m["resolved"]["time"] if "resolved" in m else {}
+        s = m.get("summary", {})
         out.append(plot_history_columns(d / "history.png", read_history(hist), d.name,
-                                        m["t_intro"], t.get("settle_revs", 0),
+                                        m["t_intro"], s.get("settle_revs", t.get("settle_revs", 0)),
                                         t.get("window_revs", 0)))
     return out
 

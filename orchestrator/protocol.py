@@ -15,7 +15,10 @@
    positions, the controls stay locked, replay links replay the last trim revolution; nodes that
    no longer influence the rotor or the vortex (W at level 3) stop;
 3. ``Case.settle``: ``settle_revs`` revolutions;
-4. ``Case.measure``: ``window_revs`` whole revolutions, then the summary (orchestrator/results.py).
+4. ``Case.measure``: ``window_revs`` whole revolutions; with ``settle_max_revs`` the settle goes
+   on, one revolution at a time, while the last ``window_revs`` fail the stationarity test
+   (orchestrator/results.py ``window_stationarity``), at most to ``settle_max_revs``; then the
+   summary of the window (its ``settle_revs`` is the settle the case ran).
 
 ``run_case`` runs one case of a resolved configuration and returns its ``CaseResult`` (summary
 row in ``.summary``, trimmed state in ``.trimmed``). Every case of a run file or scenario, with
@@ -39,7 +42,7 @@ from orchestrator.console import verbosity
 from orchestrator.graph import Graph
 from orchestrator.master import FmiLog, FmiNode, InProcessNode, Master, make_component
 from orchestrator.recording import Recorder
-from orchestrator.results import summarize
+from orchestrator.results import summarize, window_stationarity
 from orchestrator.runfile import (
     RunConfig,
     component_classes,
@@ -232,7 +235,7 @@ class Case:
         ctrl = {(self.rotor, p): v for p, v in zip(CONTROLS, controls)}
         # an upper bound: each trim iteration runs until its revolution means settle, at most
         # trim_max_revs (run_settled), and the trim may stop before trim_max_iter
-        total_revs = tm.settle_revs + tm.window_revs
+        total_revs = self.settle_bound() + tm.window_revs
         if trimmed is None:
             total_revs += tm.spinup_revs + tm.trim_max_revs * tm.trim_max_iter
         desc = f"{self.graph.name} mu={self.mu:g} {self.sense}"
@@ -393,7 +396,7 @@ class Case:
         ctrl = {(self.rotor, p): v for p, v in zip(CONTROLS, live.controls)}
         m2 = Master(nodes, enc_conns, self.dt, spr, replays=replays, record_ports=rec_ports,
                     controls=ctrl | {(self.rotor, p): v for p, v in zip(CONTROLS, controls)})
-        n_enc = (tm.settle_revs + tm.window_revs) * spr
+        n_enc = (self.settle_bound() + tm.window_revs) * spr
         rec = Recorder(n_enc, self.rotor, self.n_blades(), self.vortex, self.n_core())
         m2.initialize(t_intro)
         rec.sample_core_origin(m2)
@@ -425,15 +428,30 @@ class Case:
         """Phase 3: let the rotor (and the vortex) respond for ``settle_revs`` revolutions."""
         self._advance(enc, self.cfg.time.settle_revs * self.spr)
 
-    def measure(self, enc: _Encounter, trim: TrimResult) -> dict:
-        """Phase 4: ``window_revs`` revolutions recorded, the nodes stopped, the summary of the
-        window relative to the trim (orchestrator/results.py)."""
+    def settle_bound(self) -> int:
+        """The most revolutions the settle phase can take."""
         tm = self.cfg.time
-        self._advance(enc, tm.window_revs * self.spr)
+        return max(tm.settle_revs, tm.settle_max_revs)
+
+    def measure(self, enc: _Encounter, trim: TrimResult) -> dict:
+        """Phase 4: ``window_revs`` revolutions recorded; while they fail the stationarity test
+        and the settle is shorter than ``settle_max_revs``, one more revolution, the window
+        moved on by it (a transient slower than the fixed settle, e.g. the level-0 vortex
+        still sinking under the disc at mu = 0.05, docs/convergence.md); the nodes stopped,
+        the summary of the window relative to the trim (orchestrator/results.py)."""
+        tm, spr = self.cfg.time, self.spr
+        tol_ct, tol_beta_deg = self.cfg.targets.tol_ct, np.degrees(self.cfg.targets.tol_beta)
+        self._advance(enc, tm.window_revs * spr)
+        settle = tm.settle_revs
+        while settle < tm.settle_max_revs and not window_stationarity(
+                enc.recorder, spr, settle * spr, tm.window_revs, trim.CT, tol_ct,
+                tol_beta_deg)["stationary"]:
+            self._advance(enc, spr)
+            settle += 1
         enc.live.prog.close()
         enc.master.terminate()
-        return summarize(enc.recorder, trim, self.spr, tm.settle_revs * self.spr, tm.window_revs,
-                         self.cfg.targets.tol_ct, np.degrees(self.cfg.targets.tol_beta))
+        return summarize(enc.recorder, trim, spr, settle * spr, tm.window_revs, tol_ct,
+                         tol_beta_deg)
 
     def result(self, enc: _Encounter, trim: TrimResult, summary: dict, trimmed: Trimmed,
                wall: float) -> CaseResult:

@@ -48,7 +48,7 @@ SUMMARY_COLUMNS = [
     "drift_CT_over_CT", "drift_beta0_deg", "drift_beta1c_deg", "drift_beta1s_deg",
     "trimmed", "trim_converged", "trim_dCT", "trim_beta1c_deg", "trim_beta1s_deg",
     "trim_iterations",
-    "window_revs", "wall_s",
+    "settle_revs", "window_revs", "wall_s",
 ]
 
 
@@ -82,10 +82,47 @@ def variability_response(window_revs: int, n_blades: int) -> str:
             f"slower than the window appears as part of its trend (counted)")
 
 
+#: the channels the stationarity test and the mean response are taken of
+WINDOW_CHANNELS = ("CT", "beta0", "beta1c", "beta1s")
+
+
+def window_stationarity(rec: Recorder, steps_per_rev: int, w0: int, window_revs: int,
+                        ct_ref: float, settle_tol_ct: float = 0.002,
+                        settle_tol_beta_deg: float = 0.02) -> dict:
+    """The stationarity test of the window of ``window_revs`` whole revolutions from sample
+    ``w0`` (module docstring): per channel of ``WINDOW_CHANNELS`` the drift (mean over the last
+    floor(R/2) minus the first floor(R/2) revolutions) and the variability (``lowpass_std``),
+    CT relative to ``ct_ref``, angles in degrees; ``stationary`` and ``settled``."""
+    spr = steps_per_rev
+    w1 = w0 + window_revs * spr
+    if w0 < 0 or rec.n < w1:
+        raise ValueError(f"window_stationarity: record has {rec.n} samples, the window needs "
+                         f"samples {w0}..{w1}")
+    half = window_revs // 2
+    out = {"drift": {}, "var": {}}
+    stationary = settled = True
+    for name in WINDOW_CHANNELS:
+        seg = rec.channel(name)[w0:w1]
+        per_rev = seg.reshape(window_revs, spr).mean(axis=1)
+        if name == "CT":
+            scale, tol = 1.0 / ct_ref, settle_tol_ct
+        else:
+            scale, tol = float(np.degrees(1.0)), settle_tol_beta_deg
+        drift = float((per_rev[-half:].mean() - per_rev[:half].mean()) * scale)
+        var = lowpass_std(seg, spr, rec.n_blades) * scale
+        out["drift"][name], out["var"][name] = drift, var
+        stationary &= bool(abs(drift) <= max(var, tol))
+        settled &= bool(abs(drift) <= 2.0 * tol)
+    out["stationary"] = bool(stationary)
+    out["settled"] = bool(stationary and settled)
+    return out
+
+
 def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps: int,
               window_revs: int, settle_tol_ct: float = 0.002,
               settle_tol_beta_deg: float = 0.02) -> dict:
-    """The DESIGN.md section 2 measures over the window (see module docstring)."""
+    """The DESIGN.md section 2 measures over the window (see module docstring); the window
+    starts ``settle_steps`` samples after the vortex was introduced."""
     spr = steps_per_rev
     w0 = settle_steps
     w1 = w0 + window_revs * spr
@@ -93,6 +130,7 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
         raise ValueError(f"summarize: record has {rec.n} samples, window needs {w1}")
     half = window_revs // 2
     out: dict = {"window_revs": window_revs,
+                 "settle_revs": w0 // spr,
                  "window": f"revolutions {w0 // spr + 1}..{w1 // spr} after the vortex is "
                            f"introduced ({window_revs} whole revolutions)",
                  "variability_response": variability_response(window_revs, rec.n_blades),
@@ -102,25 +140,21 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
                      f"variability, tolerance); settled: stationary and |drift| <= 2 x "
                      f"tolerance (CT/CT_trim {settle_tol_ct}, beta0/1c/1s "
                      f"{settle_tol_beta_deg} deg)")}
+    test = window_stationarity(rec, spr, w0, window_revs, trim.CT, settle_tol_ct,
+                               settle_tol_beta_deg)
     ref = {"CT": trim.CT, "beta0": trim.beta0, "beta1c": trim.beta1c, "beta1s": trim.beta1s}
-    stationary = settled = True
-    for name in ("CT", "beta0", "beta1c", "beta1s"):
+    for name in WINDOW_CHANNELS:
         seg = rec.channel(name)[w0:w1]
-        per_rev = seg.reshape(window_revs, spr).mean(axis=1)
-        drift = per_rev[-half:].mean() - per_rev[:half].mean()
-        var = lowpass_std(seg, spr, rec.n_blades)
         if name == "CT":
-            key, scale, tol = "CT_over_CT", 1.0 / ref["CT"], settle_tol_ct
+            key = "CT_over_CT"
             out["dCT_over_CT"] = float((seg.mean() - ref["CT"]) / ref["CT"])
         else:
-            key, scale, tol = f"{name}_deg", float(np.degrees(1.0)), settle_tol_beta_deg
+            key = f"{name}_deg"
             out[f"d{name}_deg"] = float(np.degrees(seg.mean() - ref[name]))
-        out[f"var_{key}"] = var * scale
-        out[f"drift_{key}"] = float(drift * scale)
-        stationary &= bool(abs(drift * scale) <= max(var * scale, tol))
-        settled &= bool(abs(drift * scale) <= 2.0 * tol)
-    out["stationary"] = bool(stationary)
-    out["settled"] = bool(stationary and settled)
+        out[f"var_{key}"] = test["var"][name]
+        out[f"drift_{key}"] = test["drift"][name]
+    out["stationary"] = test["stationary"]
+    out["settled"] = test["settled"]
     if rec.n_core:
         mid = rec.n_core // 2
         d = rec.core_displacement()[w0:w1, :, mid]

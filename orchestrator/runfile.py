@@ -96,6 +96,10 @@ class TimeSpec:
     trim_max_iter: int = 6
     settle_revs: int = 4
     window_revs: int = 4
+    #: 0: the window starts after settle_revs; else the settle goes on a revolution at a time
+    #: while the window fails the stationarity test (orchestrator/results.py), up to this many
+    #: revolutions (``Case.measure``)
+    settle_max_revs: int = 0
 
 
 @dataclass
@@ -260,11 +264,16 @@ def run_config_from_dict(data: dict, source: str = "<memory>",
     tdata = data.get("time", {})
     _check_keys(f"{where} [time]", tdata, {f.name for f in dataclasses.fields(TimeSpec)})
     for k, v in tdata.items():
-        lo = {"steps_per_rev": 8, "spinup_revs": 0, "window_revs": 2}.get(k, 1)
+        lo = {"steps_per_rev": 8, "spinup_revs": 0, "window_revs": 2,
+              "settle_max_revs": 0}.get(k, 1)
         setattr(ts, k, _int_in(f"{where} [time] {k}", v, lo))
     if ts.trim_max_revs < ts.trim_revs:
         raise RunConfigError(f"{where} [time] trim_max_revs = {ts.trim_max_revs}: must be at "
                              f"least trim_revs = {ts.trim_revs}")
+    if 0 < ts.settle_max_revs < ts.settle_revs:
+        raise RunConfigError(f"{where} [time] settle_max_revs = {ts.settle_max_revs}: must be "
+                             f"0 (settle exactly settle_revs) or at least settle_revs = "
+                             f"{ts.settle_revs}")
 
     trim = data.get("trim", {})
     _check_keys(f"{where} [trim]", trim, _TRIM_KEYS)

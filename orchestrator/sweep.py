@@ -535,7 +535,8 @@ def run_group(payload: dict) -> list[dict]:
                 from orchestrator.figures import plot_case_history
 
                 plot_case_history(staging / "history.png", res.recorder,
-                                  f"{spec['name']}", res.t_intro, cfg.time)
+                                  f"{spec['name']}", res.t_intro, row["settle_revs"],
+                                  cfg.time.window_revs)
             status = {"status": "done", "summary": row}
         except Interrupted as exc:
             status = {"status": "incomplete", "reason": str(exc), **ident,

@@ -216,12 +216,12 @@ def test_the_domain_doubling_scenario_doubles_the_wake_behind_and_below_the_disc
 def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_scheme():
     # scenarios/convergence_low_speed.toml (issue 10 item 6 on the staggered default): h 0.2 and
     # 0.1 in D1, the domain doubled behind and below the disc at h 0.2 (as convergence_domain's
-    # D2), the step halved and the window tripled at h 0.2; W on its defaults, so the study
-    # follows the default scheme
+    # D2), the step halved, the window tripled and the settle run on until stationary at h 0.2;
+    # W on its defaults, so the study follows the default scheme
     s = load_scenario(ROOT / "scenarios" / "convergence_low_speed.toml")
     assert {(c.level, c.mu) for c in s.cases} == {(0, 0.05), (1, 0.05)}
     by = {c.axes["variant"]: c.resolved for c in s.cases}
-    assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144", "h0.2_w24"}
+    assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144", "h0.2_w24", "h0.2_st"}
     d1, d2 = by["h0.2"]["params"], by["h0.2_D2"]["params"]
     for comp in ("W", "V"):
         assert d1[comp]["grid_h"] == d2[comp]["grid_h"]
@@ -235,6 +235,11 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
     assert (w8["window_revs"], w24["window_revs"]) == (8, 24)
     assert {k: v for k, v in w8.items() if k != "window_revs"} == \
         {k: v for k, v in w24.items() if k != "window_revs"}
+    # so does the first window of the settle-until-stationary variant, which then moves on
+    st = by["h0.2_st"]["time"]
+    assert (w8["settle_max_revs"], st["settle_max_revs"]) == (0, 72)
+    assert {k: v for k, v in w8.items() if k != "settle_max_revs"} == \
+        {k: v for k, v in st.items() if k != "settle_max_revs"}
 
 
 # -- the command on a toy sweep --------------------------------------------------------------------

@@ -194,3 +194,41 @@ def test_resumed_trim_state_equals_fresh_trim(toy_run, mode, tmp_path):
     for k in ("CT_trim", "dCT_over_CT", "dbeta0_deg", "dbeta1c_deg", "dbeta1s_deg",
               "var_CT_over_CT"):
         assert shared[k] == alone[k], k
+
+
+def test_the_settle_goes_on_until_the_window_is_stationary(toy_run):
+    """[time] settle_max_revs: the settle goes on a revolution at a time while the window fails
+    the stationarity test (orchestrator/results.py), and stops at the first window that passes
+    it, or at settle_max_revs with the window reported not stationary. The toy level 1 (frozen
+    vortex, inflow time constant 3 / Omega) is not stationary 1 revolution after the vortex
+    arrives; the toy level 0's core sinks with the inflow for ever, and the rotor's response
+    decays as it goes away."""
+    from orchestrator.results import window_stationarity
+
+    doc = copy.deepcopy(toy_run)
+    doc["cases"]["levels"] = [0, 1]
+    doc["time"].update(settle_revs=1, window_revs=4)
+    spr, window = doc["time"]["steps_per_rev"], 4
+
+    def run(level, settle_max):
+        doc["time"]["settle_max_revs"] = settle_max
+        cfg = run_config_from_dict(doc)
+        graph = next(g for g in cfg.graphs if cfg.level_of(g) == level)
+        res = Case(cfg, graph, 0.1, "positive").run()
+        tol = (cfg.targets.tol_ct, np.degrees(cfg.targets.tol_beta))
+        return res, (lambda settle: window_stationarity(res.recorder, spr, settle * spr, window,
+                                                        res.trim.CT, *tol)["stationary"])
+
+    fixed, _ = run(1, 0)
+    assert fixed.summary["settle_revs"] == 1 and fixed.summary["stationary"] is False
+    for level in (1, 0):
+        res, stationary_after = run(level, 40)
+        settle = res.summary["settle_revs"]
+        # the first stationary window: every earlier one failed, and the case stopped there
+        assert 1 < settle < 40 and res.summary["stationary"] is True
+        assert not any(stationary_after(s) for s in range(1, settle))
+        assert res.recorder.n == (settle + window) * spr
+    assert settle > 10    # level 0: the slow transient the fixed settle would have measured
+    # a bound below what the case needs: the settle stops at it, and the window says so
+    short, _ = run(0, 5)
+    assert short.summary["settle_revs"] == 5 and short.summary["stationary"] is False

@@ -126,8 +126,6 @@ def test_core_displacement_summary_and_plots(tmp_path):
     # V's middle station (2 of 3) sinks linearly, dz = -0.01 t, from z0 = 0.1 where the vortex
     # was introduced, and sways dy = 0.02 sin(t): over the window of whole revolutions the mean
     # of sin is 0 and the mean of t is the window's mid time.
-    from types import SimpleNamespace
-
     from orchestrator.figures import plot_case_history
     from orchestrator.results import format_summary_table, plot_summary
 
@@ -154,8 +152,7 @@ def test_core_displacement_summary_and_plots(tmp_path):
     assert "NOT trimmed: level0 mu=0.05 positive: CT/CT*-1 = +0.0031, beta1c = +0.090 deg" \
         in table
     assert table.count("NOT") == 2    # its row and its line
-    plot_case_history(tmp_path / "h.png", rec2, "test", 0.0,
-                      SimpleNamespace(settle_revs=1, window_revs=revs - 1))
+    plot_case_history(tmp_path / "h.png", rec2, "test", 0.0, 1, revs - 1)
     plot_summary(tmp_path / "s.png", [row, dict(bad, mu=0.1, settled=False)])
     assert (tmp_path / "h.png").stat().st_size > 10_000
     assert (tmp_path / "s.png").stat().st_size > 10_000

@@ -19,6 +19,7 @@ MODULES = ["orchestrator.run", "orchestrator.ssp", "orchestrator.demo"]
     (("time", "steps_per_rev"), 25, "multiple of n_blades"),
     (("time", "window_revs"), 1, "window_revs = 1"),
     (("time", "settle_rev"), 3, "unknown key(s) ['settle_rev']"),
+    (("time", "settle_max_revs"), 1, "settle_max_revs = 1: must be 0"),  # settle_revs is 2
     (("cases", "mu"), [0.1, 0.9], "mu = 0.9"),
     (("cases", "levels"), [4], "levels = 4"),
     (("cases", "senses"), ["sideways"], "senses = ['sideways']"),
