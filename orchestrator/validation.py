@@ -47,16 +47,38 @@ def theory(ct: float, mu: float) -> float:
     return KAPPA_HOVER * np.sqrt(ct / 2) if mu == 0 else KAPPA_FORWARD * glauert(ct, mu)
 
 
+def inflow_fit(lam: np.ndarray, psi: np.ndarray, r: np.ndarray, w: np.ndarray):
+    """Weighted least squares lambda = lambda_0 + r (lambda_c cos psi + lambda_s sin psi) over
+    samples of one shape (weights w, area r dr); returns (lambda_0, k_x, k_y) with k_x =
+    lambda_c / lambda_0, k_y = lambda_s / lambda_0."""
+    lam, psi, r, w = np.broadcast_arrays(lam, psi, r, w)
+    sw = np.sqrt(w).ravel()
+    a = np.stack([np.ones(r.size), (r * np.cos(psi)).ravel(), (r * np.sin(psi)).ravel()], 1)
+    coef = np.linalg.lstsq(a * sw[:, None], lam.ravel() * sw, rcond=None)[0]
+    return float(coef[0]), float(coef[1] / coef[0]), float(coef[2] / coef[0])
+
+
 def run_case(mu: float, grid: str | Path = SCENARIOS / "demo.toml", mode: str = "inprocess",
              spinup: int = 6, trim_revs: int = 2, trim_iter: int = 5,
              wake: dict | None = None, progress: bool = False,
-             build: dict | None = None) -> dict:
+             build: dict | None = None, rigid_sigma: float | None = None,
+             rigid_revs: int = 10) -> dict:
     """Trim the isolated rotor (A + W) at advance ratio mu on the grid of the run file ``grid``
     (its [build], [wake] and steps_per_rev; ``wake`` and ``build`` override them) and return
     the disc mean inflow over the last trim revolution: keys CT, lam (area-weighted mean of
     -v_z over the blades), theory, ratio = lam / theory, kx (lambda_c / lambda_0), ky
-    (lambda_s / lambda_0), converged, wall (s)."""
-    from components.rotor import RotorConfig, station_nodes
+    (lambda_s / lambda_0), converged, wall (s).
+
+    psi of a sample is the blade's hub azimuth where W sampled it: row i of the trim record
+    is the inflow A uses for its step from t_i, W's velocity at A's probes for the middle of
+    that step (t_i + dt / 2, probe_timing "midstep") or its start ("end").
+
+    ``rigid_sigma`` (in process): one more revolution, A's lifting line, circulation and
+    probes recorded with W's velocity there, and the same fit of the rigid wake of that
+    circulation (components/rotor/rigid_wake.py: ``rigid_revs`` revolutions of rings carried at
+    (-mu, 0, -lambda_0 of W), Gaussian cores sigma) at the same probes: keys "rigid" and
+    "revolution" (W's fit over that revolution), each with lam, kx, ky."""
+    from components.rotor import station_nodes
     from orchestrator.graph import Connection
     from orchestrator.protocol import Case
     from orchestrator.runfile import run_config_from_dict
@@ -75,24 +97,63 @@ def run_case(mu: float, grid: str | Path = SCENARIOS / "demo.toml", mode: str = 
            "output": {"plots": False, "progress": progress}}
     cfg = run_config_from_dict(doc)
     case = Case(cfg, cfg.graphs[0], mu, "positive")
-    res = case.run()
-    table = res.trim.inflow_tables[Connection("W", "v_probe", "A", "v_wake")]
-    rc = RotorConfig(**{k: v for k, v in case.params["A"].items()})
-    nodes, mids = station_nodes(rc)
-    w = mids * np.diff(nodes)
-    spr = table.shape[0]
-    lam_b = -table.reshape(spr, rc.n_blades, rc.n_stations, 3)[..., 2]
-    lam = float(np.sum(lam_b.mean(axis=(0, 1)) * w) / np.sum(w))
-    # row i is the inflow for the step from t = i dt, blade k at psi_k = t + 2 pi k / N
-    # (components/rotor/kernels.py); least squares lambda_0 + r (lambda_c cos + lambda_s sin)
-    psi = (2 * np.pi * np.arange(spr)[:, None] / spr
-           + 2 * np.pi * np.arange(rc.n_blades)[None, :] / rc.n_blades)
-    psi = np.broadcast_to(psi[..., None], lam_b.shape)
-    r = np.broadcast_to(mids, lam_b.shape)
-    sw = np.sqrt(np.broadcast_to(w, lam_b.shape)).ravel()
-    a = np.stack([np.ones(r.size), (r * np.cos(psi)).ravel(), (r * np.sin(psi)).ravel()], 1)
-    coef = np.linalg.lstsq(a * sw[:, None], lam_b.ravel() * sw, rcond=None)[0]
-    th = theory(res.trim.CT, mu)
-    return {"mu": mu, "CT": float(res.trim.CT), "lam": lam, "theory": float(th),
-            "ratio": lam / th, "kx": float(coef[1] / coef[0]), "ky": float(coef[2] / coef[0]),
-            "converged": bool(res.trim.converged), "wall": time.perf_counter() - t0}
+    if rigid_sigma is not None and mode != "inprocess":
+        raise ValueError(f"run_case: rigid_sigma={rigid_sigma!r} needs mode 'inprocess' (A's "
+                         f"lifting line is read from the component), not {mode!r}")
+    live = case.start(None)
+    try:
+        trim = case.trim(live)
+        table = trim.inflow_tables[Connection("W", "v_probe", "A", "v_wake")]
+        rc = case.rotor_config()
+        nodes_r, mids = station_nodes(rc)
+        w = mids * np.diff(nodes_r)
+        spr, nb, ns = table.shape[0], rc.n_blades, rc.n_stations
+        dt = 2 * np.pi / spr
+        lam_b = -table.reshape(spr, nb, ns, 3)[..., 2]
+        lam = float(np.sum(lam_b.mean(axis=(0, 1)) * w) / np.sum(w))
+        offset = 0.5 if rc.probe_timing == "midstep" else 0.0
+        blades = 2 * np.pi * np.arange(nb)[None, :, None] / nb
+        psi = (np.arange(spr)[:, None, None] + offset) * dt + blades
+        lam0, kx, ky = inflow_fit(lam_b, psi, mids, w)
+        th = theory(trim.CT, mu)
+        out = {"mu": mu, "CT": float(trim.CT), "lam": lam, "theory": float(th),
+               "ratio": lam / th, "kx": kx, "ky": ky, "converged": bool(trim.converged)}
+        if rigid_sigma is not None:
+            out.update(_rigid_reference(live, rc, spr, mu, rigid_sigma, rigid_revs, mids, w))
+    finally:
+        live.master.terminate()
+    out["wall"] = time.perf_counter() - t0
+    return out
+
+
+def _rigid_reference(live, rc, spr, mu, sigma, n_revs, mids, w) -> dict:
+    """run_case's rigid-wake comparison (its docstring), on the trimmed live nodes."""
+    from components.rotor.rigid_wake import rigid_wake_velocity
+
+    m, nb, ns = live.master, rc.n_blades, rc.n_stations
+    dt = 2 * np.pi / spr
+    nodes, gamma, probes, v_w = [], [], [], []
+    for _ in range(spr):
+        # W's step from t_j reads A's lifting line and circulation at t_j and A's probes (for
+        # t_j + 1.5 dt); after it, W's v_probe is its velocity at those probes
+        nodes.append(m.value("A", "ll_x0").reshape(nb, ns + 1, 3).copy())
+        gamma.append(m.value("A", "ll_gamma").reshape(nb, ns).copy())
+        probes.append(m.value("A", "probe_x").reshape(nb, ns, 3).copy())
+        m.step()
+        v_w.append(m.value("W", "v_probe").reshape(nb, ns, 3).copy())
+    nodes, gamma, probes = np.array(nodes), np.array(gamma), np.array(probes)
+    lam_w = -np.array(v_w)[..., 2]
+    ahead = 1.5 if rc.probe_timing == "midstep" else 1.0
+    psi = ((np.arange(spr)[:, None, None] + ahead) * dt
+           + 2 * np.pi * np.arange(nb)[None, :, None] / nb)
+    w_fit = inflow_fit(lam_w, psi, mids, w)
+    u = np.array([-mu, 0.0, -w_fit[0]])
+    lam_r = np.empty_like(lam_w)
+    for j in range(spr):
+        # the wake W's output describes: the blades at t_(j+1), the newest ring the step's
+        lam_r[j] = -rigid_wake_velocity(nodes, gamma, probes[j], (j + 1) % spr, u, dt, n_revs,
+                                        sigma)[..., 2]
+    r_fit = inflow_fit(lam_r, psi, mids, w)
+    keys = ("lam", "kx", "ky")
+    return {"revolution": dict(zip(keys, w_fit)),
+            "rigid": {**dict(zip(keys, r_fit)), "sigma": float(sigma), "revs": int(n_revs)}}

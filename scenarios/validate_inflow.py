@@ -29,7 +29,10 @@ grid needed in forward flight, and the measured numbers, are in docs/wake.md ("F
 flight"). Usage:
 
     .venv/bin/python scenarios/validate_inflow.py [--mu 0 0.1 0.2 0.3] [--mode inprocess]
-        [--grid scenarios/default.toml] [--wake key=value ...]
+        [--grid scenarios/default.toml] [--wake key=value ...] [--rigid SIGMA]
+
+--rigid compares the inflow gradients with those of a rigid wake of the same circulation
+(docs/wake.md "The lateral inflow gradient").
 """
 
 from __future__ import annotations
@@ -58,6 +61,11 @@ def main(argv=None) -> int:
     ap.add_argument("--wake", nargs="*", default=[], metavar="KEY=VALUE",
                     help="WakeConfig overrides, e.g. stretching=conservative "
                          "deposit_kernel=solenoidal grid_h=0.05")
+    ap.add_argument("--rigid", type=float, default=None, metavar="SIGMA",
+                    help="also the lateral and longitudinal gradients of a rigid wake of the "
+                         "trimmed circulation (components/rotor/rigid_wake.py) with Gaussian "
+                         "cores SIGMA (R), over one more revolution, beside W's over it "
+                         "(in process only)")
     args = ap.parse_args(argv)
     wake = {}
     for item in args.wake:
@@ -66,17 +74,22 @@ def main(argv=None) -> int:
             else val
     ok = True
     print(f"{'mu':>5} {'CT':>9} {'lambda_i':>9} {'theory':>9} {'ratio':>6} {'k_x':>6} "
-          f"{'Coleman':>7} {'Drees':>6} {'trim':>5} {'wall s':>7}")
+          f"{'Coleman':>7} {'Drees':>6} {'k_y':>6} {'trim':>5} {'wall s':>7}")
     for mu in args.mu:
         m = run_case(mu, args.grid, args.mode, args.spinup, args.trim_revs, args.trim_iter,
-                     wake, progress=True)
+                     wake, progress=True, rigid_sigma=None if mu == 0 else args.rigid)
         good = abs(m["ratio"] - 1) < 0.15 and abs(m["CT"] / CT_STAR - 1) < 0.002
         kx = "" if mu == 0 else f"{m['kx']:6.2f} {skew_gradients(m['CT'], mu)[0]:7.2f} " \
-            f"{skew_gradients(m['CT'], mu)[1]:6.2f}"
+            f"{skew_gradients(m['CT'], mu)[1]:6.2f} {m['ky']:+6.2f}"
         ok &= good
         print(f"{mu:5.2f} {m['CT']:9.6f} {m['lam']:9.5f} {m['theory']:9.5f} {m['ratio']:6.3f} "
-              f"{kx:>22} {'yes' if m['converged'] else 'no':>5} {m['wall']:7.1f}"
+              f"{kx:>29} {'yes' if m['converged'] else 'no':>5} {m['wall']:7.1f}"
               f"  {'PASS' if good else 'FAIL'}")
+        if "rigid" in m:
+            w_, r_ = m["revolution"], m["rigid"]
+            print(f"      one more revolution: W lambda_0 {w_['lam']:.5f} k_x {w_['kx']:+.3f} "
+                  f"k_y {w_['ky']:+.3f}; rigid wake (sigma {r_['sigma']:g}, {r_['revs']} revs) "
+                  f"lambda_0 {r_['lam']:.5f} k_x {r_['kx']:+.3f} k_y {r_['ky']:+.3f}")
     return 0 if ok else 1
 
 

@@ -620,29 +620,48 @@ class PotentialTree:
         kern(points, omega, *g.origin, g.h, self.block, self._ks, self._m1, self._m2, lo,
              ln, cen, rad, mom, nonzero, theta2, g.h ** 3 / (4.0 * math.pi), out)
         return out
-def filament_velocity(a: np.ndarray, b: np.ndarray, gamma: np.ndarray, points: np.ndarray,
-                      sigma: float, max_piece: float) -> np.ndarray:
-    """Velocity (n, 3) at points of straight vortex filaments a[m] -> b[m] with circulation
-    gamma[m]: each filament cut into pieces at most max_piece long, each a Gaussian-cored
-    element of strength gamma (b - a) / pieces at its midpoint (core radius sigma > 0; the
-    element kernel of induced_velocity_direct). W uses it for the other blades' bound vortices
-    at a blade's probes (components/wake/component.py)."""
+def filament_elements(a: np.ndarray, b: np.ndarray, gamma: np.ndarray,
+                      max_piece: float) -> tuple[np.ndarray, np.ndarray]:
+    """Straight vortex filaments a[m] -> b[m] with circulation gamma[m] as vortex elements:
+    each cut into pieces at most max_piece long, each an element of strength gamma (b - a) /
+    pieces at its midpoint. Returns (src_x, src_w), each (n_elements, 3)."""
     a = np.asarray(a, dtype=float).reshape(-1, 3)
     b = np.asarray(b, dtype=float).reshape(-1, 3)
     g = np.asarray(gamma, dtype=float).ravel()
+    if not max_piece > 0.0:
+        raise ValueError(f"filament_elements: max_piece={max_piece!r} must be positive")
+    if not (a.shape == b.shape and a.shape[0] == g.size):
+        raise ValueError(f"filament_elements: a {a.shape}, b {b.shape} and gamma {g.shape} "
+                         "must describe the same filaments")
+    d = b - a
+    m = np.maximum(1, np.ceil(np.linalg.norm(d, axis=1) / max_piece)).astype(int)
+    idx = np.repeat(np.arange(g.size), m)
+    start = np.repeat(np.cumsum(m) - m, m)
+    frac = (np.arange(idx.size) - start + 0.5) / m[idx]
+    src_x = a[idx] + frac[:, None] * d[idx]
+    src_w = d[idx] * (g[idx] / m[idx])[:, None]
+    return np.ascontiguousarray(src_x), np.ascontiguousarray(src_w)
+
+
+def filament_velocity(a: np.ndarray, b: np.ndarray, gamma: np.ndarray, points: np.ndarray,
+                      sigma: float, max_piece: float, parallel: bool = False) -> np.ndarray:
+    """Velocity (n, 3) at points of straight vortex filaments a[m] -> b[m] with circulation
+    gamma[m]: the Gaussian-cored elements of ``filament_elements`` (core radius sigma > 0; the
+    element kernel of induced_velocity_direct). W uses it for the other blades' bound vortices
+    at a blade's probes (components/wake/component.py); ``parallel``: the threaded element
+    kernel, for many filaments (components/rotor/rigid_wake.py)."""
     pts = check_points(points, "filament_velocity")
     if not (sigma > 0.0 and max_piece > 0.0):
         raise ValueError(f"filament_velocity: sigma={sigma!r} and max_piece={max_piece!r} "
                          "must be positive")
     out = np.zeros((pts.shape[0], 3))
+    g = np.asarray(gamma, dtype=float).ravel()
     if g.size == 0 or not np.any(g):
         return out
-    d = b - a
-    m = np.maximum(1, np.ceil(np.linalg.norm(d, axis=1) / max_piece)).astype(int)
-    idx = np.repeat(np.arange(g.size), m)
-    frac = (np.concatenate([np.arange(k) for k in m]) + 0.5) / m[idx]
-    src_x = a[idx] + frac[:, None] * d[idx]
-    src_w = d[idx] * (g[idx] / m[idx])[:, None]
+    src_x, src_w = filament_elements(a, b, g, max_piece)
+    if parallel:
+        _biot_savart_kernel(src_x, src_w, np.ascontiguousarray(pts), float(sigma), out)
+        return out
     # numpy, not the prange kernel: W calls this every step, also from an FMU's worker thread
     # (components.common.threads), and the few hundred elements need no threads. The element
     # kernel is _element_factor's.

@@ -40,7 +40,10 @@ def coupled():
         if mu not in cache:
             # hover wakes develop slowly (the wake needs ~8 revolutions to reach the bottom
             # face), so the hover trim gets more iterations
-            cache[mu] = run_case(mu, trim_iter=8 if mu == 0 else 5)
+            # at mu = 0.2 and 0.3 one more revolution and the rigid wake of its circulation
+            # with cores of W's spacing (0.2 R), so that it smooths its vortices as W does
+            cache[mu] = run_case(mu, trim_iter=8 if mu == 0 else 5,
+                                 rigid_sigma=0.2 if mu >= 0.2 else None)
             m = cache[mu]
             print(f"mu={mu}: CT={m['CT']:.6f} lam={m['lam']:.5f} theory={m['theory']:.5f} "
                   f"ratio={m['ratio']:.3f} kx={m['kx']:.3f} ky={m['ky']:.3f} "
@@ -66,20 +69,29 @@ def test_forward_flight_longitudinal_gradient(coupled, mu):
     # k_x = tan(chi / 2); Drees (1949): k_x = 4/3 (1 - cos chi - 1.8 mu^2) / sin chi; chi =
     # atan(mu / lambda) the wake skew angle (Leishman, sec. 3.5.2). At mu = 0.1-0.3 both give
     # k_x = 0.8-1.16: more inflow at the rear of the disc. "Rough size": between half of the
-    # smaller and twice the larger model value. Lateral: the models disagree on the sign for
-    # this trim. Drees's fit k_y = -2 mu (less inflow on the advancing side, psi = 90 deg);
-    # Coleman 0; Pitt and Peters drive lambda_s by the aerodynamic roll moment alone, which the
-    # trim to zero cyclic flapping keeps near zero, so 0. Asserted: its rough size, |k_y| below
-    # twice Drees's |k_y|. Measured with W's default staggered scheme k_x = 1.03, 1.11, 1.10 and
-    # k_y = -0.02, +0.09, +0.19 (at h = 0.1, mu = 0.2: k_x 1.07, k_y -0.006); with the split
-    # WAF scheme k_x 1.01, 1.00, 0.92 and k_y = -0.36, -0.63, -0.91 (h = 0.1, mu = 0.2: -0.69,
-    # with or without its projection: docs/wake.md "Staggered vorticity").
+    # smaller and twice the larger model value. Measured with W's default staggered scheme
+    # k_x = 1.03, 1.09, 1.08 (the split WAF scheme: 1.03, 1.02, 0.96).
+    #
+    # Lateral, k_y: the classical models disagree for this trim (Drees's fit -2 mu, Coleman 0,
+    # Pitt and Peters drive lambda_s by the roll moment alone, which the trim to zero cyclic
+    # flapping keeps near zero), so the reference is the rigid wake of the rotor's own
+    # circulation (components/rotor/rigid_wake.py; tests/rotor/test_rigid_wake.py), over one
+    # more revolution: at mu = 0.2 and 0.3, where its k_y is well above zero (+0.135, +0.232),
+    # W's k_y must have its rough size as k_x has the models' (between half and twice it);
+    # at mu = 0.1 (rigid +0.03) only |k_y| < 4 mu. Measured: staggered +0.07, +0.19, +0.28; the
+    # split WAF scheme -0.27, -0.53, -0.77, while the rigid wake of WAF's circulation gives
+    # +0.02, +0.11, +0.21: the sign is the wake's, not the circulation's (docs/wake.md "The
+    # lateral inflow gradient").
     m = coupled(mu)
     assert m["converged"]
     coleman, drees = skew_gradients(m["CT"], mu)
     lo, hi = 0.5 * min(coleman, drees), 2.0 * max(coleman, drees)
     assert lo < m["kx"] < hi, (m["kx"], coleman, drees)
     assert abs(m["ky"]) < 2.0 * 2.0 * mu, m
+    if mu >= 0.2:
+        rigid, own = m["rigid"]["ky"], m["revolution"]["ky"]
+        print(f"mu={mu}: k_y {own:+.3f}, rigid wake {rigid:+.3f}")
+        assert 0.5 * rigid < own < 2.0 * rigid, m
 
 
 _COARSE = pytest.mark.xfail(strict=True, reason="coupled forward-flight mean inflow is 0.80 of "
@@ -169,8 +181,8 @@ H01_LATTICE = {"lattice_origin_x": -3.0, "lattice_origin_y": -1.6, "lattice_orig
 def test_forward_flight_mean_inflow_on_the_h01_grid():
     # The spacing that resolves the forward-flight inflow: the components' default (h = 0.1,
     # 20 stations, 72 steps a revolution; scenarios/default.toml) in the old, smaller box,
-    # mu = 0.2 only (25-55 s). Glauert, kappa = 1, 15 % (the issue); measured 0.906, k_x 1.07
-    # (Coleman 0.95, Drees 1.16) with W's default staggered scheme (split WAF: 0.928, 0.96).
+    # mu = 0.2 only (25-55 s). Glauert, kappa = 1, 15 % (the issue); measured 0.906, k_x 1.06
+    # (Coleman 0.95, Drees 1.16) with W's default staggered scheme (split WAF: 0.928, 0.98).
     # mu = 0.1 and 0.3 with the split WAF scheme (0.934, 0.946) are in docs/wake.md.
     from orchestrator.validation import SCENARIOS as HERE
 
