@@ -1,6 +1,6 @@
 """A rigid (prescribed) wake: the classical reference for the inflow a known blade circulation
-induces, independent of W's grid (Johnson, Rotorcraft Aeromechanics, ch. 8 "rigid wake";
-Leishman, Principles of Helicopter Aerodynamics, sec. 10.6).
+induces, independent of W's grid (the "rigid wake" of vortex-lattice rotor analyses: Johnson,
+Rotorcraft Aeromechanics; Leishman, Principles of Helicopter Aerodynamics, prescribed wakes).
 
 The blades' circulation over one periodic revolution (``gamma[j]`` at t_j = j dt, the segments
 between the lifting-line ``nodes[j]``) is shed as a lattice of vortex rings: the ring left
