@@ -58,6 +58,16 @@ def inflow_fit(lam: np.ndarray, psi: np.ndarray, r: np.ndarray, w: np.ndarray):
     return float(coef[0]), float(coef[1] / coef[0]), float(coef[2] / coef[0])
 
 
+def probe_azimuths(rc, spr: int, steps_ahead: float) -> np.ndarray:
+    """Hub azimuths (spr, N, 1) of the blades where A's probes sample row j of a record whose
+    row j starts at t_j = j dt: ``steps_ahead`` steps on from t_j, plus the half step of
+    ``probe_timing = "midstep"`` (A places its probes for the middle of the step that uses
+    them), blade k at psi_k = t + 2 pi k / N."""
+    lead = steps_ahead + (0.5 if rc.probe_timing == "midstep" else 0.0)
+    return ((np.arange(spr)[:, None, None] + lead) * (2 * np.pi / spr)
+            + 2 * np.pi * np.arange(rc.n_blades)[None, :, None] / rc.n_blades)
+
+
 def run_case(mu: float, grid: str | Path = SCENARIOS / "demo.toml", mode: str = "inprocess",
              spinup: int = 6, trim_revs: int = 2, trim_iter: int = 5,
              wake: dict | None = None, progress: bool = False,
@@ -98,8 +108,8 @@ def run_case(mu: float, grid: str | Path = SCENARIOS / "demo.toml", mode: str = 
     cfg = run_config_from_dict(doc)
     case = Case(cfg, cfg.graphs[0], mu, "positive")
     if rigid_sigma is not None and mode != "inprocess":
-        raise ValueError(f"run_case: rigid_sigma={rigid_sigma!r} needs mode 'inprocess' (A's "
-                         f"lifting line is read from the component), not {mode!r}")
+        raise ValueError(f"run_case: rigid_sigma={rigid_sigma!r} is measured in mode "
+                         f"'inprocess' only, not {mode!r}")
     live = case.start(None)
     try:
         trim = case.trim(live)
@@ -107,14 +117,11 @@ def run_case(mu: float, grid: str | Path = SCENARIOS / "demo.toml", mode: str = 
         rc = case.rotor_config()
         nodes_r, mids = station_nodes(rc)
         w = mids * np.diff(nodes_r)
-        spr, nb, ns = table.shape[0], rc.n_blades, rc.n_stations
-        dt = 2 * np.pi / spr
-        lam_b = -table.reshape(spr, nb, ns, 3)[..., 2]
+        spr = table.shape[0]
+        lam_b = -table.reshape(spr, rc.n_blades, rc.n_stations, 3)[..., 2]
         lam = float(np.sum(lam_b.mean(axis=(0, 1)) * w) / np.sum(w))
-        offset = 0.5 if rc.probe_timing == "midstep" else 0.0
-        blades = 2 * np.pi * np.arange(nb)[None, :, None] / nb
-        psi = (np.arange(spr)[:, None, None] + offset) * dt + blades
-        lam0, kx, ky = inflow_fit(lam_b, psi, mids, w)
+        # row i is what A uses for its step from t_i: W's answer for the probes A placed for it
+        lam0, kx, ky = inflow_fit(lam_b, probe_azimuths(rc, spr, 0), mids, w)
         th = theory(trim.CT, mu)
         out = {"mu": mu, "CT": float(trim.CT), "lam": lam, "theory": float(th),
                "ratio": lam / th, "kx": kx, "ky": ky, "converged": bool(trim.converged)}
@@ -143,9 +150,8 @@ def _rigid_reference(live, rc, spr, mu, sigma, n_revs, mids, w) -> dict:
         v_w.append(m.value("W", "v_probe").reshape(nb, ns, 3).copy())
     nodes, gamma, probes = np.array(nodes), np.array(gamma), np.array(probes)
     lam_w = -np.array(v_w)[..., 2]
-    ahead = 1.5 if rc.probe_timing == "midstep" else 1.0
-    psi = ((np.arange(spr)[:, None, None] + ahead) * dt
-           + 2 * np.pi * np.arange(nb)[None, :, None] / nb)
+    # row j: W's step from t_j, for the probes A placed for its step from t_(j+1)
+    psi = probe_azimuths(rc, spr, 1)
     w_fit = inflow_fit(lam_w, psi, mids, w)
     u = np.array([-mu, 0.0, -w_fit[0]])
     lam_r = np.empty_like(lam_w)

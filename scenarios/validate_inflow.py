@@ -65,7 +65,7 @@ def main(argv=None) -> int:
                     help="also the lateral and longitudinal gradients of a rigid wake of the "
                          "trimmed circulation (components/rotor/rigid_wake.py) with Gaussian "
                          "cores SIGMA (R), over one more revolution, beside W's over it "
-                         "(in process only)")
+                         "(measured in process only)")
     args = ap.parse_args(argv)
     wake = {}
     for item in args.wake:
