@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = [
     "orchestrator.ssp",
     "orchestrator.sweep",
     "orchestrator.convergence",
+    "orchestrator.windows",
     "orchestrator.demo",
 ]
 
