@@ -186,7 +186,7 @@ def write_windows(case_dir: Path, meta: dict, tables: dict[int, list[dict]],
                 f.write(",".join(str(r[c]) for c in cols) + "\n")
         out.append(path)
     if plot:
-        out.append(plot_windows(case_dir / "windows.png", case_dir.name, meta, tables))
+        out.append(plot_windows(case_dir / "windows.png", case_dir.resolve().name, meta, tables))
     return out
 
 
@@ -248,7 +248,7 @@ def cli_windows(args) -> int:
 
     for d in args.cases:
         meta, tables = case_windows(d, args.window_revs, args.every)
-        console.say(format_windows(d.name, meta, tables))
+        console.say(format_windows(d.resolve().name, meta, tables))
         paths = write_windows(d, meta, tables, plot=not args.no_plot)
         console.say(f"encounter windows: {', '.join(str(p) for p in paths)}")
     return 0
