@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import UsageError
+from orchestrator.results import window_span
 from orchestrator.store import atomic_write_json, atomic_write_text, read_json
 
 AGREES, DISAGREES, UNRESOLVED = "agrees", "disagrees", "not resolved at this grid"
@@ -312,7 +313,7 @@ def summary_markdown(rows: list[dict], folders: Path | None = None) -> str:
     """The summary table; with ``folders`` (the report's folder) a first column gives each
     row's source folder relative to it."""
     head = ("| case | level | sense | μ | ΔC_T/C_T* | Δβ0 | Δβ1c | Δβ1s | var C_T/C_T* | "
-            "var β1c | core dz (R) | settled | trimmed | status |")
+            "var β1c | core dz (R) | window (revs) | settled | trimmed | status |")
     if folders is not None:
         head = "| folder " + head
     lines = [head, "|" + "|".join(["---"] * (head.count("|") - 1)) + "|"]
@@ -323,7 +324,7 @@ def summary_markdown(rows: list[dict], folders: Path | None = None) -> str:
             lines.append("")
         if r.get("status") != "done":
             lines[-1] += (f"| {r['name']} | {r.get('level', '')} | {r.get('sense', '')} | "
-                          f"{r.get('mu', '')} | | | | | | | | | | {r.get('status')}"
+                          f"{r.get('mu', '')} | | | | | | | | | | | {r.get('status')}"
                           + (f": {r.get('component')} t={r.get('t_fail')}: {r.get('error')}"
                              if r.get("status") == "failed" else "") + " |")
             continue
@@ -332,7 +333,8 @@ def summary_markdown(rows: list[dict], folders: Path | None = None) -> str:
             f"{_fmt(r['dCT_over_CT'])} | {_fmt(r['dbeta0_deg'], '+.2f')} | "
             f"{_fmt(r['dbeta1c_deg'], '+.2f')} | {_fmt(r['dbeta1s_deg'], '+.2f')} | "
             f"{_fmt(r['var_CT_over_CT'], '.4f')} | {_fmt(r['var_beta1c_deg'], '.3f')} | "
-            f"{_fmt(r.get('core_dz_R'), '+.3f')} | {'yes' if r['settled'] else 'no'} | "
+            f"{_fmt(r.get('core_dz_R'), '+.3f')} | {window_span(r)} | "
+            f"{'yes' if r['settled'] else 'no'} | "
             f"{'yes' if r.get('trim_converged') else 'no'} | done |")
     return "\n".join(lines)
 

@@ -166,12 +166,21 @@ def summarize(rec: Recorder, trim: TrimResult, steps_per_rev: int, settle_steps:
     return out
 
 
+def window_span(row: dict) -> str:
+    """The revolutions after the vortex was introduced that a summary row measured, "9-16"
+    (empty for a row without them): with ``settle_max_revs`` they differ from case to case."""
+    if row.get("settle_revs") in (None, "") or row.get("window_revs") in (None, ""):
+        return ""
+    s, w = int(row["settle_revs"]), int(row["window_revs"])
+    return f"{s + 1}-{s + w}"
+
+
 def format_summary_table(rows: list[dict]) -> str:
     """The summary as a text table; a case whose trim missed its tolerances says NOT trimmed
     with the achieved residuals, so its numbers are not read as results."""
     head = (f"{'graph':<16}{'sense':<9}{'mu':>6}{'dCT/CT*':>10}{'db0':>8}{'db1c':>8}"
-            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8}{'core_dz':>9} {'trimmed':<8}{'stat.':<6}"
-            f"settled")
+            f"{'db1s':>8}{'varCT':>8}{'varb1c':>8}{'core_dz':>9} {'window':<9}{'trimmed':<8}"
+            f"{'stat.':<6}settled")
     lines = [head, "-" * len(head)]
     untrimmed = []
     for r in rows:
@@ -179,6 +188,7 @@ def format_summary_table(rows: list[dict]) -> str:
                      f"{r['dbeta0_deg']:>8.3f}{r['dbeta1c_deg']:>8.3f}{r['dbeta1s_deg']:>8.3f}"
                      f"{r['var_CT_over_CT']:>8.4f}{r['var_beta1c_deg']:>8.3f}"
                      f"{r.get('core_dz_R', float('nan')):>9.3f} "
+                     f"{window_span(r):<9}"
                      f"{'yes' if r.get('trimmed', True) else 'NOT':<8}"
                      f"{'yes' if r.get('stationary', True) else 'no':<6}"
                      f"{'yes' if r['settled'] else 'no'}")
@@ -193,7 +203,8 @@ def format_summary_table(rows: list[dict]) -> str:
                  "window's content below N/rev (periodogram); stat. = the two halves of the "
                  "window agree within the variability; settled = stationary and the window "
                  "mean known to the trim tolerance; core_dz = mean vertical displacement of "
-                 "the vortex core at V's middle station (R)")
+                 "the vortex core at V's middle station (R); window = the revolutions after "
+                 "the vortex was introduced that were measured")
     return "\n".join(lines)
 
 

@@ -145,6 +145,8 @@ def test_core_displacement_summary_and_plots(tmp_path):
     assert s["var_core_dz_R"] == pytest.approx(0.01 * tw.std(), rel=1e-12)
     row = {"graph": "level0", "sense": "positive", "mu": 0.05, **s}
     assert f"{s['core_dz_R']:.3f}" in format_summary_table([row])
+    # the revolutions measured: settle 1, window 8 -> revolutions 2..9 after the introduction
+    assert " 2-9 " in format_summary_table([row])
     # a case whose trim missed its tolerances is marked in the table with its residuals
     bad = dict(row, trimmed=False, trim_dCT=0.0031, trim_beta1c_deg=0.09,
                trim_beta1s_deg=-0.01, trim_iterations=4)
