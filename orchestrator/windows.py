@@ -166,8 +166,8 @@ def format_windows(name: str, meta: dict, tables: dict[int, list[dict]]) -> str:
         where = (f"from the first stationary window (start {sp['first_stationary']})"
                  if sp["first_stationary"] is not None else
                  f"none stationary; from start {sp['from']}")
-        parts = [f"{c} {sp[c][0]:+.4f}..{sp[c][1]:+.4f} (std {sp[c][2]:.4f})"
-                 for c in SPREAD_COLUMNS]
+        parts = [f"{c} {sp[c][0]:+.4f}..{sp[c][1]:+.4f}"
+                 + (f" (std {sp[c][2]:.4f})" if sp["n"] > 1 else "") for c in SPREAD_COLUMNS]
         lines.append(f"  {sp['n']} non-overlapping windows {where}: " + ", ".join(parts))
     return "\n".join(lines)
 
