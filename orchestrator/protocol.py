@@ -148,6 +148,9 @@ class Case:
         #: called with the Trimmed state as soon as the trim is done (the sweep stores it there,
         #: so that another task of the same trim can start from it while this case runs on)
         self.on_trimmed = None
+        #: the encounter once the vortex is introduced: its recorder holds the history so far,
+        #: which the sweep writes when the case fails (a long settle that fails late keeps it)
+        self.encounter: _Encounter | None = None
 
     # -- nodes ---------------------------------------------------------------------------------
     def make_node(self, name: str, extra: dict | None = None):
@@ -211,7 +214,7 @@ class Case:
                                              {n: nd.save_state() for n, nd in live.nodes.items()})
             if self.on_trimmed is not None:
                 self.on_trimmed(trimmed)
-        enc = self.introduce(live, trim)
+        enc = self.encounter = self.introduce(live, trim)
         self.settle(enc)
         summary = self.measure(enc, trim)
         return self.result(enc, trim, summary, trimmed, time.perf_counter() - wall0)

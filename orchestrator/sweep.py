@@ -545,6 +545,7 @@ def run_group(payload: dict) -> list[dict]:
             fail = failure_row(exc, t_start + hook.steps * dt)
             status = {"status": "failed", **ident, **fail,
                       "summary": {**ident, "status": "failed", **fail}}
+            status.update(_partial_history(case, cfg, staging))
         finally:
             if trimmed is None:   # a case that failed after its trim still shares it
                 trimmed = getattr(case, "trimmed", None)
@@ -563,6 +564,22 @@ def run_group(payload: dict) -> list[dict]:
             pf.unlink()
         out.append(status)
     return out
+
+
+def _partial_history(case, cfg, staging: Path) -> dict:
+    """``history.csv`` of a case that failed after the vortex was introduced: the samples up
+    to the failure (what a long settle ran is kept for the diagnosis); the status entries
+    saying so. Nothing when there is no history to write or it cannot be written."""
+    rec = getattr(getattr(case, "encounter", None), "recorder", None)
+    if not cfg.output.history or rec is None or rec.n == 0:
+        return {}
+    try:
+        rec.write_csv(staging / "history.csv")
+    except OSError as exc:
+        return {"history_note": f"the history up to the failure was not written: {exc}"}
+    return {"history": f"history.csv: the {rec.n} samples from the introduction of the "
+                       f"vortex (t = {case.encounter.t_intro:.6g}) to the failure (t = "
+                       f"{rec.t[rec.n - 1]:.6g})"}
 
 
 def _watch(node):

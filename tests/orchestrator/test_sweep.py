@@ -21,6 +21,7 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestrator.cli import main
@@ -501,6 +502,12 @@ def test_an_exception_in_the_vortex_is_a_failure_row(tmp_path, monkeypatch):
     st = json.loads(next(tmp_path.glob("level1_*/status.json")).read_text())
     assert st["status"] == "failed"
     assert not list(tmp_path.glob(".tmp-*"))
+    # the history up to the failure is kept: every sample of the encounter before the step
+    # that raised (the vortex introduced at 2 revolutions, 12 steps each)
+    hist = np.loadtxt(next(tmp_path.glob("level1_*/history.csv")), delimiter=",", skiprows=1)
+    assert hist[-1, 0] < row["t_fail"] + 1e-9 < hist[-1, 0] + 2 * np.pi / 12 + 1e-9
+    assert hist[0, 0] == pytest.approx(4 * np.pi + 2 * np.pi / 12, rel=1e-12)
+    assert "to the failure" in st["history"]
 
 
 # -- snapshots ------------------------------------------------------------------------------------
