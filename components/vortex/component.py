@@ -15,9 +15,11 @@ Modes:
 - free (``free = True``, level 0, Eq. 16): delta evolves on V's own grid by the perturbation form
   of Eq. 15 (components.vortex.perturbation), convected by -mu x_hat + v0 + v(delta) + v_ext, with
   v_ext the wake velocity received on the exchange lattice, interpolated to V's grid. The
-  reference vortex omega0 translates with v_ext where the free stream carries its axis into V's
-  grid (reference_motion = 'upstream'), which sets how the vortex outside the grid moves and
-  makes a uniform v_ext an exact rigid translation (docs/vortex.md, "Reference motion").
+  reference vortex omega0, which is the vortex outside V's grid, stays where the free stream
+  takes it (reference_motion = 'fixed'), or translates with v_ext where the free stream
+  carries its axis into V's grid ('upstream', which makes a uniform v_ext an exact rigid
+  translation but never lets a steady non-vanishing v_ext there come to rest; docs/vortex.md,
+  "Reference motion").
 
 Outputs after do_step(t, dt) describe t + dt: v_probe at the probe_x inputs (which A publishes
 for t + dt), v_lattice at the exchange-lattice nodes, and core_x/core_y/core_z, the centre of the
@@ -76,15 +78,17 @@ class VortexConfig(ExchangeLatticeConfig):
                        "1-3, Eq. 17: v(omega_V) is Eq. 21 for all time")
     mu: float = param(0.0, "OmegaR", "advance ratio; the free stream is (-mu, 0, 0)")
     reference_motion: str = param(
-        "upstream", "1", "free mode: 'upstream' translates the undisturbed reference vortex "
-        "with the external velocity normal to its axis where the free stream carries the "
-        "vortex into V's grid (core-weighted mean over the last two cells at that end; both "
-        "ends when the axis is more than 45 deg from the stream or mu = 0), so a uniform "
-        "external flow translates the whole vortex (Galilean invariance) and the vortex ahead "
-        "of the grid moves as it does where it enters; 'ends' uses both ends always (it drags "
-        "the whole vortex with the wake's velocity at the downstream end, docs/vortex.md); "
-        "'fixed' keeps the reference where the free stream alone takes it, so the vortex "
-        "outside V's grid never moves", choices=REFERENCE_MOTIONS)
+        "fixed", "1", "free mode: 'fixed' keeps the undisturbed reference vortex where the free "
+        "stream alone takes it, so the vortex outside V's grid never moves: right for a flow "
+        "that decays away from the rotor, where the vortex far ahead is undisturbed, and the "
+        "only choice with a steady state in such a flow (docs/vortex.md, 'Reference motion'); "
+        "'upstream' translates it with the external velocity normal to its axis where the free "
+        "stream carries the vortex into V's grid (core-weighted mean over the last two cells at "
+        "that end; both ends when the axis is more than 45 deg from the stream or mu = 0), so a "
+        "uniform external flow translates the whole vortex (Galilean invariance), but a steady "
+        "flow that does not vanish at that end (the rotor's upwash 4 R ahead) moves the whole "
+        "infinite vortex for ever; 'ends' uses both ends always (it drags the whole vortex with "
+        "the wake's velocity at the downstream end)", choices=REFERENCE_MOTIONS)
     grid_x0: float = param(-7.05, "R", "V's grid: low corner of cell (0, 0, 0), x (the default "
                            "grid reaches 4.5 R or more beyond the disc fore and aft: shorter "
                            "grids pin the vortex too close to the rotor, docs/vortex.md; and it "
@@ -338,7 +342,15 @@ class VortexComponent(Component):
                                        external=u_ext, background=hook.background, hook=hook,
                                        v_induced=self._v_delta)
         except ComponentError as err:
-            raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}") from err
+            lo, hi = self.grid.lower, self.grid.upper
+            where = "; ".join(
+                f"{name} = [{', '.join(f'{v:.3g}' for v in self.outputs[f'core_{name}'])}] R "
+                f"(V's grid {lo[d]:.3g} to {hi[d]:.3g})"
+                for d, name in enumerate("xyz") if d != self.station_axis)
+            raise ComponentError(
+                f"{self.kind}.do_step at t={t:.6g}: {err}. The free core was last at {where}: "
+                f"a core driven against a face of V's grid (at mu <= 0.02 the wake pushes it "
+                f"down through the box) grows there; a larger grid_n* or a shorter run") from err
         return n
 
     def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:

@@ -50,9 +50,13 @@ def test_vortex_follows_the_field_of_a_second_parallel_vortex():
     # ln r circulation has none), r_c = 0.4484, on a cube of side 4.8 at h = 0.15 with the
     # exchange lattice (spacing 0.25) covering it. v_ext: the analytic velocity of the second
     # vortex at the lattice nodes, as W would deliver it. Ten macro steps to t = 10: the vortex
-    # moves 0.20 R (0.125 rad round the orbit).
+    # moves 0.20 R (0.125 rad round the orbit). The field is the same at every x, so the whole
+    # infinite vortex follows it: the reference moves with the flow where the vortex enters the
+    # grid ('upstream'; the default 'fixed' holds the vortex outside the grid, right for the
+    # rotor's field, which decays ahead of the disc, and 3 % off here).
     prof2, centre2 = _second_vortex()
-    cfg = VortexConfig(profile="lamb-oseen", free=True, mu=0.05, grid_x0=-2.4, grid_y0=-2.4,
+    cfg = VortexConfig(profile="lamb-oseen", free=True, mu=0.05, reference_motion="upstream",
+                       grid_x0=-2.4, grid_y0=-2.4,
                        grid_z0=-2.4, grid_h=H, grid_nx=32, grid_ny=32, grid_nz=32,
                        lattice_origin_x=-2.5, lattice_origin_y=-2.5, lattice_origin_z=-2.5,
                        lattice_spacing=0.25, lattice_nx=21, lattice_ny=21, lattice_nz=21,

@@ -120,9 +120,12 @@ def test_vortex_across_the_flight_path_is_a_configuration(frozen):
     # core centre is sought in x and z: after t = 10 it is at (-mu t, y_k, -0.3 + 0.01 t).
     # The exchange lattice covers V's whole grid (the default before 2026-12-15, given here),
     # so the flow is uniform over all of the vortex V holds (beyond a lattice V receives
-    # nothing, and the tail of omega0 there would stay behind).
+    # nothing, and the tail of omega0 there would stay behind). Free, the reference translates
+    # with the flow at both ends ('upstream' for an axis across the stream), so the uniform
+    # flow moves the whole infinite vortex, the exact answer.
     mu, u_z, t_end = 0.05, 0.01, 10.0
     comp = VortexComponent(VortexConfig(free=not frozen, mu=mu, axis_dx=0.0, axis_dy=1.0,
+                                        reference_motion="upstream",
                                         grid_x0=-5.25, grid_y0=-1.65, grid_z0=-2.55,
                                         grid_nx=70, grid_ny=22, grid_nz=24,
                                         axis_z0=-0.3, lattice_origin_x=-5.5,
@@ -216,7 +219,7 @@ def test_reference_velocity_is_the_external_velocity_where_the_vortex_leaves_the
 
 
 def test_upstream_reference_moves_with_the_flow_where_the_stream_brings_the_vortex_in():
-    """reference_motion = 'upstream' (the default): with the free stream along -axis (mu =
+    """reference_motion = 'upstream': with the free stream along -axis (mu =
     0.05, axis +x) the vortex enters V's grid at its high-x end, and only that end's external
     velocity moves the reference; the downstream end, which in a coupled run sits in the
     rotor's wake, does not drag the whole infinite vortex (docs/vortex.md, "Reference motion":
@@ -241,7 +244,65 @@ def test_upstream_reference_moves_with_the_flow_where_the_stream_brings_the_vort
     assert comp.reference_ends() == ("low", "high")
     comp.axis = np.array([-1.0, 0.0, 0.0])      # the stream along +axis: the low-s end
     assert comp.reference_ends() == ("low",)
-    assert VortexConfig().reference_motion == "upstream"
+
+
+def _decaying_upwash_run(reference_motion: str, t_end: float):
+    """A vortex along the stream (mu = 0.2, axis +x) in a steady upwash w(x) = w0 / (1 +
+    (x / L)^2), w0 = 0.01, L = 1: the field of a disturbance that decays away from it, as the
+    rotor's does, but is not zero at V's grid faces (x = +-2.4). Core z at V's stations
+    (x = -1.2, 0, 1.2) at t = 48 (two crossings of the grid by the stream) and at t_end, and
+    the component."""
+    w0, length = 0.01, 1.0
+    cfg = VortexConfig(free=True, mu=0.2, grid_x0=-2.4, grid_y0=-1.5, grid_z0=-1.5,
+                       grid_h=0.15, grid_nx=32, grid_ny=20, grid_nz=20, lattice_origin_x=-2.5,
+                       lattice_origin_y=-2.5, lattice_origin_z=-2.5, lattice_spacing=0.5,
+                       lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=4,
+                       reference_motion=reference_motion)
+    comp = VortexComponent(cfg)
+    comp.initialize(0.0)
+    nodes = comp.lattice_nodes
+    v = np.zeros_like(nodes)
+    v[:, 2] = w0 / (1.0 + (nodes[:, 0] / length) ** 2)
+    comp.inputs["v_ext"][:] = v.ravel()
+    z48 = None
+    for n in range(int(t_end)):
+        comp.do_step(float(n), 1.0)
+        if n + 1 == 48:
+            z48 = comp.outputs["core_z"].copy()
+    theory = (w0 * length / cfg.mu) * (np.arctan(2.4 / length)
+                                       - np.arctan(comp.stations / length))
+    return z48, comp.outputs["core_z"].copy(), theory, comp
+
+
+def test_a_free_vortex_in_a_steady_decaying_flow_comes_to_rest():
+    """The default reference motion ('fixed') lets the free vortex reach a steady shape in a
+    steady flow that decays away from the grid's middle but not to zero at its faces; with
+    'upstream' the reference moves with that flow at the upstream face for ever, and the whole
+    vortex with it (the level-0 thrust at mu = 0.1-0.15 rose by 0.0008 C_T* a revolution for
+    120 revolutions that way, docs/vortex.md "Reference motion").
+
+    Theory (the characteristic solution of the linearised motion): an element carried by the
+    stream from the upstream face x_f = 2.4, undisplaced there ('fixed': the vortex outside the
+    grid never moves), reaches x displaced by z(x) = (1 / mu) int_x^x_f w dx' = (w0 L / mu)
+    (atan(x_f / L) - atan(x / L)), for ever after: steady. The theory leaves out the bent
+    vortex's own induced velocity, which also bends it sideways (measured here: y = 0.014,
+    0.016, 0.008 R at the stations, 15 to 50 % of z), and the pull of the undisplaced vortex
+    beyond the downstream face: measured z within -10, -8 and +1 % of the theory; tolerance
+    15 %."""
+    assert VortexConfig().reference_motion == "fixed"
+    z48, z72, theory, comp = _decaying_upwash_run("fixed", 72.0)
+    assert np.all(comp.axis_point(comp.t) == comp.axis_point0 + comp.drift * comp.t)
+    np.testing.assert_allclose(z72, theory, rtol=0.15)
+    # steady from two crossings on: measured changes of 1e-4 R over the last 24 time units,
+    # where 'upstream' moves the vortex by 0.043 R (next)
+    assert np.max(np.abs(z72 - z48)) < 0.002
+    # 'upstream': the reference rises at the upstream end's (constant) upwash, and every
+    # station with it: no steady state
+    z48u, z72u, _, up = _decaying_upwash_run("upstream", 72.0)
+    u_ref = up.reference_velocity(up._external_on_grid())
+    assert 0.0015 < u_ref[2] < 0.0019    # w at the last two cells, x = 2.175 and 2.325
+    np.testing.assert_allclose(up.axis_point(up.t)[2], u_ref[2] * up.t, rtol=1e-9)
+    assert np.all(z72u - z48u > 0.9 * u_ref[2] * 24.0)
 
 
 def test_vortex_leaving_the_grid_is_an_error_naming_the_position():
