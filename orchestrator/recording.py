@@ -98,6 +98,32 @@ class Recorder:
             cols += [self.core[:n, 0, k], self.core[:n, 1, k], self.core[:n, 2, k]]
         return names, np.column_stack(cols) if cols else np.zeros((n, 0))
 
+    @classmethod
+    def from_history(cls, h: dict[str, np.ndarray], t_intro: float) -> Recorder:
+        """The inverse of ``columns``: a Recorder holding the samples of a history read back
+        from its CSV (``figures.read_history``) after the vortex was introduced at
+        ``t_intro``; its core origin is the first of them (one step after the introduction,
+        as history.png takes it)."""
+        keep = h["t"] > t_intro - 1e-9
+        n = int(keep.sum())
+        n_blades = sum(1 for k in h if k.startswith("beta_") and k.endswith("_deg"))
+        n_core = sum(1 for k in h if k.startswith("core_x_"))
+        rec = cls(n, "A", n_blades, "V" if n_core else None, n_core)
+        rec.n = n
+        rec.t[:] = h["t"][keep]
+        for j, name in enumerate(cls.SCALARS):
+            col = h[name] if name in ("CT", "CQ") else np.radians(h[f"{name}_deg"])
+            rec.scalars[:, j] = col[keep]
+        for k in range(n_blades):
+            rec.beta[:, k] = np.radians(h[f"beta_{k + 1}_deg"][keep])
+            rec.zeta[:, k] = np.radians(h[f"zeta_{k + 1}_deg"][keep])
+        for k in range(n_core):
+            for c, port in enumerate(CORE_PORTS):
+                rec.core[:, c, k] = h[f"{port}_{k + 1}"][keep]
+        if n:
+            rec.core0[:] = rec.core[0]
+        return rec
+
     def write_csv(self, path: Path) -> None:
         names, data = self.columns()
         write_table(path, names, data)

@@ -31,7 +31,7 @@ import numpy as np
 
 from components.common.trim import TrimResult
 from orchestrator.errors import UsageError
-from orchestrator.recording import CORE_PORTS, Recorder
+from orchestrator.recording import Recorder
 from orchestrator.results import summarize
 from orchestrator.store import atomic_path
 
@@ -46,30 +46,6 @@ WINDOW_COLUMNS = [("dCT_over_CT", "ΔC_T/C_T*", "+.4f"), ("dbeta0_deg", "Δβ0",
                   ("core_dy_R", "core dy", "+.3f"), ("core_dz_R", "core dz", "+.3f")]
 #: the means whose spread over the windows is printed
 SPREAD_COLUMNS = ("dCT_over_CT", "dbeta1c_deg", "dbeta1s_deg")
-
-
-def recorder_from_history(h: dict[str, np.ndarray], t_intro: float) -> Recorder:
-    """A Recorder holding the samples of a history (``figures.read_history``) after the
-    vortex was introduced; its core origin is the first of them."""
-    keep = h["t"] > t_intro - 1e-9
-    n = int(keep.sum())
-    n_blades = sum(1 for k in h if k.startswith("beta_") and k.endswith("_deg"))
-    n_core = sum(1 for k in h if k.startswith("core_x_"))
-    rec = Recorder(n, "A", n_blades, "V" if n_core else None, n_core)
-    rec.n = n
-    rec.t[:] = h["t"][keep]
-    for j, name in enumerate(Recorder.SCALARS):
-        col = h[name] if name in ("CT", "CQ") else np.radians(h[f"{name}_deg"])
-        rec.scalars[:, j] = col[keep]
-    for k in range(n_blades):
-        rec.beta[:, k] = np.radians(h[f"beta_{k + 1}_deg"][keep])
-        rec.zeta[:, k] = np.radians(h[f"zeta_{k + 1}_deg"][keep])
-    for k in range(n_core):
-        for c, port in enumerate(CORE_PORTS):
-            rec.core[:, c, k] = h[f"{port}_{k + 1}"][keep]
-    if n:
-        rec.core0[:] = rec.core[0]
-    return rec
 
 
 def _trim_of(meta: dict) -> TrimResult:
@@ -138,7 +114,7 @@ def case_windows(case_dir: Path, window_revs: list[int] | None = None,
     targets = res.get("targets", {})
     tol_ct = float(targets.get("tol_ct", 0.002))
     tol_beta_deg = float(np.degrees(targets.get("tol_beta", np.radians(0.02))))
-    rec = recorder_from_history(read_history(hist), float(meta["t_intro"]))
+    rec = Recorder.from_history(read_history(hist), float(meta["t_intro"]))
     lengths = window_revs or [int(meta["summary"]["window_revs"])]
     trim = _trim_of(meta)
     tables = {r: window_rows(rec, trim, spr, r, every_revs or r, tol_ct, tol_beta_deg)
