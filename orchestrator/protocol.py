@@ -122,6 +122,7 @@ class _Encounter:
     needed: set
     t_intro: float
     snap: list
+    trim: TrimResult
     steps: int = 0
 
 
@@ -414,7 +415,7 @@ class Case:
                     d = out_dir / f"snapshots_{n}"
                     d.mkdir(parents=True, exist_ok=True)
                     snap.append((comp, d, n))
-        return _Encounter(live, m2, rec, needed, t_intro, snap)
+        return _Encounter(live, m2, rec, needed, t_intro, snap, trim)
 
     def _advance(self, enc: _Encounter, n_steps: int) -> None:
         m2, rec, spr = enc.master, enc.recorder, self.spr
@@ -459,8 +460,6 @@ class Case:
     def result(self, enc: _Encounter, trim: TrimResult, summary: dict, trimmed: Trimmed,
                wall: float) -> CaseResult:
         cfg, controls = self.cfg, trim.controls
-        means = {"CT": trim.CT, "beta0": trim.beta0, "beta1c": trim.beta1c,
-                 "beta1s": trim.beta1s}
         row = {"graph": self.graph.name, "level": cfg.level_of(self.graph), "sense": self.sense,
                "mu": self.mu, "CT_trim": trim.CT,
                "theta0_deg": float(np.degrees(controls[0])),
@@ -472,15 +471,24 @@ class Case:
                "trim_beta1s_deg": float(np.degrees(trim.beta1s)),
                "trim_iterations": trim.iterations,
                "wall_s": wall, **summary}
-        meta = {"graph": self.graph.summary_lines(), "params": self.params,
-                "pruned_after_trim": sorted(set(self.graph.nodes) - enc.needed),
-                "t_intro": enc.t_intro, "dt": self.dt, "steps_per_rev": self.spr,
-                "trim": {"controls_deg": np.degrees(controls).tolist(), **means,
-                         "converged": trim.converged, "iterations": trim.history},
-                "summary": row, "mode": cfg.mode, "components": cfg.components,
-                "fmu_log_warnings": [m_ for m_ in self.log.messages if m_[1] >= 1][:50]}
+        meta = {**self.meta(enc), "summary": row}
         return CaseResult(self.graph.name, cfg.level_of(self.graph), self.mu, self.sense, trim,
                           enc.recorder, row, enc.t_intro, meta, trimmed)
+
+    def meta(self, enc: _Encounter) -> dict:
+        """What case.json holds besides the summary row: the graph, every node's parameters,
+        the trim, the introduction time and the step; all that reading the encounter's history
+        needs (orchestrator/windows.py), also for a case that stopped before its summary."""
+        trim = enc.trim
+        means = {"CT": trim.CT, "beta0": trim.beta0, "beta1c": trim.beta1c,
+                 "beta1s": trim.beta1s}
+        return {"graph": self.graph.summary_lines(), "params": self.params,
+                "pruned_after_trim": sorted(set(self.graph.nodes) - enc.needed),
+                "t_intro": enc.t_intro, "dt": self.dt, "steps_per_rev": self.spr,
+                "trim": {"controls_deg": np.degrees(trim.controls).tolist(), **means,
+                         "converged": trim.converged, "iterations": trim.history},
+                "mode": self.cfg.mode, "components": self.cfg.components,
+                "fmu_log_warnings": [m_ for m_ in self.log.messages if m_[1] >= 1][:50]}
 
     def _needed(self, conns) -> set[str]:
         """Nodes whose outputs reach the rotor or the vortex through live links."""

@@ -14,8 +14,9 @@ Layout of a sweep folder::
     run.json                     versions, FMUs and hashes, date, every resolved case
     summary.csv, summary.json    one row per case of the scenario (failure rows included)
     <name>-<key>/status.json     {"status": "done" | "failed" | "incomplete", ...}
-    <name>-<key>/case.json       resolved configuration, trim, summary row (done cases)
-    <name>-<key>/history.csv     time history (done cases)
+    <name>-<key>/case.json       resolved configuration, trim, summary row (done cases; no
+                                 summary for a case failed or stopped after the introduction)
+    <name>-<key>/history.csv     time history (done cases; up to there for those)
     .progress/<key>.json         revolutions done of a running case
     .lock                        held by the sweep writing to the folder (folder_lock)
     trims/<trim key>.pkl         trimmed states (TrimStore; ``--trims`` puts them elsewhere)

@@ -541,11 +541,12 @@ def run_group(payload: dict) -> list[dict]:
         except Interrupted as exc:
             status = {"status": "incomplete", "reason": str(exc), **ident,
                       "t_reached": t_start + hook.steps * dt}
+            status.update(_partial_history(case, cfg, staging, spec["resolved"], status))
         except Exception as exc:  # noqa: BLE001 - every failure becomes a failure row
             fail = failure_row(exc, t_start + hook.steps * dt)
             status = {"status": "failed", **ident, **fail,
                       "summary": {**ident, "status": "failed", **fail}}
-            status.update(_partial_history(case, cfg, staging))
+            status.update(_partial_history(case, cfg, staging, spec["resolved"], status))
         finally:
             if trimmed is None:   # a case that failed after its trim still shares it
                 trimmed = getattr(case, "trimmed", None)
@@ -566,20 +567,28 @@ def run_group(payload: dict) -> list[dict]:
     return out
 
 
-def _partial_history(case, cfg, staging: Path) -> dict:
-    """``history.csv`` of a case that failed after the vortex was introduced: the samples up
-    to the failure (what a long settle ran is kept for the diagnosis); the status entries
-    saying so. Nothing when there is no history to write or it cannot be written."""
-    rec = getattr(getattr(case, "encounter", None), "recorder", None)
+def _partial_history(case, cfg, staging: Path, resolved: dict, status: dict) -> dict:
+    """``history.csv`` of a case that failed or was stopped after the vortex was introduced:
+    the samples up to there (what a long settle ran is kept, for the diagnosis and for
+    ``encounter windows``), and ``case.json`` without a summary row (``partial`` says why);
+    the status entries saying so. Nothing when there is no history to write or it cannot be
+    written."""
+    enc = getattr(case, "encounter", None)
+    rec = getattr(enc, "recorder", None)
     if not cfg.output.history or rec is None or rec.n == 0:
         return {}
+    why = "failure" if status["status"] == "failed" else "stop"
     try:
         rec.write_csv(staging / "history.csv")
+        atomic_write_json(staging / "case.json", {
+            **case.meta(enc), "resolved": resolved,
+            "partial": {k: status[k] for k in ("status", "reason", "error", "t_fail", "t_reached")
+                        if k in status}})
     except OSError as exc:
-        return {"history_note": f"the history up to the failure was not written: {exc}"}
+        return {"history_note": f"the history up to the {why} was not written: {exc}"}
     return {"history": f"history.csv: the {rec.n} samples from the introduction of the "
-                       f"vortex (t = {case.encounter.t_intro:.6g}) to the failure (t = "
-                       f"{rec.t[rec.n - 1]:.6g})"}
+                       f"vortex (t = {enc.t_intro:.6g}) to the {why} (t = "
+                       f"{rec.t[rec.n - 1]:.6g}); case.json without a summary"}
 
 
 def _watch(node):

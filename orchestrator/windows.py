@@ -1,4 +1,4 @@
-"""``encounter windows CASE``: the measurement window moved along a finished case's history.
+"""``encounter windows CASE``: the measurement window moved along a case's history.
 
 A case's summary is one window: ``window_revs`` whole revolutions after the settle. A long run
 (a long ``window_revs``, or ``settle_max_revs``) holds many windows, and how their means move
@@ -14,7 +14,9 @@ stationary and settled, the core displacement at V's middle station), from the c
 ``history.csv`` and ``case.json`` alone (trim means, tolerances, steps per revolution), so the
 row at the case's own settle is its summary (to the 12 digits of the CSV; the core
 displacement is taken from the first recorded sample, one step after the introduction, as
-history.png does, where the summary takes it from the introduction itself).
+history.png does, where the summary takes it from the introduction itself). A case that
+failed or was stopped after the introduction keeps its history and a case.json without a
+summary (orchestrator/sweep.py ``_partial_history``): its windows are those its history holds.
 
 Written into the case folder: ``windows_<R>rev.csv`` and ``windows.png`` (the window means of
 C_T, beta1c, beta1s against the window's start, stationary windows filled). Printed: the table
@@ -106,8 +108,10 @@ def case_windows(case_dir: Path, window_revs: list[int] | None = None,
     hist, meta_path = case_dir / "history.csv", case_dir / "case.json"
     for p in (meta_path, hist):
         if not p.is_file():
-            raise UsageError(f"{p} does not exist: give the folder of a done case (it holds "
-                             f"case.json and history.csv; [output] history = true)")
+            raise UsageError(f"{p} does not exist: give the folder of a case that ran past "
+                             f"the introduction of the vortex (done, or failed or stopped "
+                             f"after it: it holds case.json and history.csv; [output] history "
+                             f"= true)")
     meta = json.loads(meta_path.read_text())
     res = meta.get("resolved", {})
     spr = int(meta["steps_per_rev"])
@@ -115,7 +119,8 @@ def case_windows(case_dir: Path, window_revs: list[int] | None = None,
     tol_ct = float(targets.get("tol_ct", 0.002))
     tol_beta_deg = float(np.degrees(targets.get("tol_beta", np.radians(0.02))))
     rec = Recorder.from_history(read_history(hist), float(meta["t_intro"]))
-    lengths = window_revs or [int(meta["summary"]["window_revs"])]
+    own = meta["summary"]["window_revs"] if "summary" in meta else res["time"]["window_revs"]
+    lengths = window_revs or [int(own)]
     trim = _trim_of(meta)
     tables = {r: window_rows(rec, trim, spr, r, every_revs or r, tol_ct, tol_beta_deg)
               for r in lengths}
@@ -124,9 +129,17 @@ def case_windows(case_dir: Path, window_revs: list[int] | None = None,
 
 def format_windows(name: str, meta: dict, tables: dict[int, list[dict]]) -> str:
     s = meta.get("summary", {})
-    lines = [f"{name}: the case's own window starts {s.get('settle_revs')} revolutions after "
-             f"the vortex was introduced ({s.get('window_revs')} revolutions, stationary "
-             f"{s.get('stationary')})"]
+    if "partial" in meta:
+        p = meta["partial"]
+        what = "failed" if p.get("status") == "failed" else "was stopped"
+        lines = [f"{name}: the case {what} before its window was complete (t = "
+                 f"{p.get('t_fail', p.get('t_reached', float('nan'))):.6g}"
+                 + (f": {p['error']}" if "error" in p else "")
+                 + "); its history up to there"]
+    else:
+        lines = [f"{name}: the case's own window starts {s.get('settle_revs')} revolutions "
+                 f"after the vortex was introduced ({s.get('window_revs')} revolutions, "
+                 f"stationary {s.get('stationary')})"]
     for length, rows in tables.items():
         head = ["start", *[lab for _, lab, _ in WINDOW_COLUMNS], "stationary", "settled"]
         lines += ["", f"windows of {length} revolutions (start: revolutions after the vortex "

@@ -508,6 +508,63 @@ def test_an_exception_in_the_vortex_is_a_failure_row(tmp_path, monkeypatch):
     assert hist[-1, 0] < row["t_fail"] + 1e-9 < hist[-1, 0] + 2 * np.pi / 12 + 1e-9
     assert hist[0, 0] == pytest.approx(4 * np.pi + 2 * np.pi / 12, rel=1e-12)
     assert "to the failure" in st["history"]
+    # ... with a case.json without a summary, so `encounter windows` reads it: half a
+    # revolution holds no 2-revolution window, and it says so
+    from orchestrator.errors import UsageError
+    from orchestrator.windows import case_windows
+
+    case = next(p.parent for p in tmp_path.glob("level1_*/case.json"))
+    meta = json.loads((case / "case.json").read_text())
+    assert "summary" not in meta and meta["partial"]["status"] == "failed"
+    assert meta["partial"]["error"] == "RuntimeError: injected fault"
+    with pytest.raises(UsageError, match="the history holds 0 whole revolutions"):
+        case_windows(case, [2])
+
+
+def test_a_stopped_case_keeps_its_history_for_encounter_windows(tmp_path, monkeypatch):
+    """A case stopped (SIGINT/SIGTERM) during a long settle keeps the revolutions it ran:
+    history.csv and a case.json without a summary, so `encounter windows` measures them; the
+    rerun computes the case from the start and replaces the folder."""
+    pytest.importorskip("components.vortex")
+    from components.vortex import VortexComponent
+    from orchestrator import sweep
+    from orchestrator.figures import read_history
+    from orchestrator.recording import Recorder
+    from orchestrator.results import summarize
+    from orchestrator.windows import _trim_of, case_windows, format_windows
+
+    step = VortexComponent.do_step
+    t_stop = 5 * 2 * np.pi   # 3 revolutions after the introduction at 2
+
+    def stop_later(self, t, dt):
+        step(self, t, dt)
+        if t + dt > t_stop - 1e-9:
+            sweep._STOP["signal"] = signal.SIGINT
+
+    monkeypatch.setattr(VortexComponent, "do_step", stop_later)
+    doc = copy.deepcopy(REAL)
+    doc["cases"]["mu"] = [0.2]
+    doc["time"]["window_revs"] = 8
+    scen = scenario_from_dict(doc)
+    rows, stopped = run_sweep(scen, tmp_path, workers=0, progress=False, echo=lambda *_: None)
+    assert stopped == signal.SIGINT and rows[0]["status"] == "incomplete"
+    case = next(p.parent for p in tmp_path.glob("level1_*/status.json"))
+    st = json.loads((case / "status.json").read_text())
+    assert st["status"] == "incomplete" and "to the stop" in st["history"]
+    meta, tables = case_windows(case, [2], 1)
+    assert meta["partial"]["status"] == "incomplete"
+    assert [r["start_revs"] for r in tables[2]] == [0, 1]   # 3 revolutions: 0-2, 1-3
+    # the window rows are the summary of the same samples
+    rec = Recorder.from_history(read_history(case / "history.csv"), meta["t_intro"])
+    assert rec.n == 3 * 12
+    direct = summarize(rec, _trim_of(meta), 12, 12, 2, 0.002, 0.02)
+    assert tables[2][1]["dCT_over_CT"] == direct["dCT_over_CT"]
+    assert "was stopped before its window was complete" in format_windows(case.name, meta,
+                                                                           tables)
+    monkeypatch.setattr(VortexComponent, "do_step", step)
+    rows, stopped = run_sweep(scen, tmp_path, workers=0, progress=False, echo=lambda *_: None)
+    assert stopped is None and rows[0]["status"] == "done"
+    assert "summary" in json.loads((case / "case.json").read_text())
 
 
 # -- snapshots ------------------------------------------------------------------------------------

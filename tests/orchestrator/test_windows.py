@@ -69,7 +69,7 @@ def test_windows_command_writes_its_files_and_refuses_bad_input(settled_case, tm
     assert f"window length {too_long} revolutions" in err and len(err.splitlines()) == 1
     assert main(["windows", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "case.json does not exist" in err and "done case" in err
+    assert "case.json does not exist" in err and "ran past the introduction" in err
     # nothing already written was touched by the refused calls
     assert {p.name: p.read_bytes() for p in case.iterdir()} == before
     json.loads((case / "case.json").read_text())
