@@ -325,6 +325,8 @@ class VortexComponent(Component):
             self._check_core_inside(float(t) + float(dt))
         self.t = float(t) + float(dt)
         self._update_outputs()
+        if self.config.free:
+            self._check_free_core_inside(self.t)
         self.step_count += 1
         c = self.config
         if c.snapshot_dir and c.snapshot_every > 0 and self.step_count % c.snapshot_every == 0:
@@ -400,6 +402,36 @@ class VortexComponent(Component):
                     f"{np.round(self.stations, 4).tolist()}, closer than the core window "
                     f"({window:.3g} R) to V's grid edges [{g.lower[d]:.4g}, {g.upper[d]:.4g}] R; "
                     f"enlarge V's grid in {name} (grid_{name}0, grid_n{name}) or shorten the run")
+
+    def _check_free_core_inside(self, t: float) -> None:
+        """The free core itself (not only the reference axis) must stay a core window from
+        V's grid edges: beyond, its vorticity leaves through the side faces, where the
+        reference vortex stands in for it undisplaced, and its centroid is cut by the face.
+        Reported instead of carried on with a truncated vortex (at mu <= 0.02 the wake pushes
+        the paper box's core 1.5-2.4 R sideways within 30-75 revolutions, docs/vortex.md)."""
+        window = self.config.core_window * self.config.rc
+        g = self.grid
+        along = "xyz"[self.station_axis]
+        centres = np.stack([self.outputs[n] for n in ("core_x", "core_y", "core_z")], axis=1)
+        for k, x in enumerate(self.stations):
+            c = centres[k]
+            if not np.all(np.isfinite(c)):
+                last = np.round(self.core_guess[k], 4).tolist()
+                raise ComponentError(
+                    f"{self.kind}.do_step at t={t:.6g}: the free core's centroid at {along} = "
+                    f"{x:.4g} R is undefined: no vorticity of the vortex's sense within the core "
+                    f"window ({window:.3g} R) around its last centre {last} R; it has left V's "
+                    f"grid or dissolved; enlarge V's grid or shorten the run")
+            for d in self.transverse:
+                name = "xyz"[d]
+                if not g.lower[d] + window <= c[d] <= g.upper[d] - window:
+                    raise ComponentError(
+                        f"{self.kind}.do_step at t={t:.6g}: the free core has moved to {name} = "
+                        f"{c[d]:.4g} R at {along} = {x:.4g} R, closer than the core window "
+                        f"({window:.3g} R) to V's grid edges [{g.lower[d]:.4g}, "
+                        f"{g.upper[d]:.4g}] R, where its vorticity would leave the grid; "
+                        f"enlarge V's grid in {name} (grid_{name}0, grid_n{name}) or shorten "
+                        f"the run")
 
     def _external_on_grid(self) -> np.ndarray | None:
         v_ext = self.inputs["v_ext"]

@@ -9,6 +9,8 @@ are in docs/vortex.md.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -314,6 +316,26 @@ def test_vortex_leaving_the_grid_is_an_error_naming_the_position():
     with pytest.raises(ComponentError, match=where):
         for n in range(8):
             comp.do_step(5.0 * n, 5.0)
+
+
+def test_free_core_reaching_the_grid_edge_is_an_error_naming_the_position():
+    # With the 'fixed' reference the vortex outside V's grid stays put and a cross-flow moves
+    # the core inside it: u_y = 0.05 carries the core at the stations sideways at most at u_y
+    # (its bent shape's own induction and the held ends slow it). The first step that takes
+    # a station's core past the core window's limit, 2.4 - 2 r_c = 1.503 R from the middle,
+    # is refused, naming where it went: within one step's motion (u_y dt = 0.05) of the limit.
+    # Before 2026-12-24 it went on to the face and its centroid became NaN (measured at
+    # mu = 0.02 in the paper box, docs/vortex.md "The free core at the grid's edge").
+    comp = _cross_flow_component([0.0, 0.05, 0.0], reference_motion="fixed")
+    limit = 2.4 - comp.config.core_window * comp.config.rc
+    with pytest.raises(ComponentError, match=r"the free core has moved to y = .*grid_ny") as err:
+        for n in range(60):
+            comp.do_step(float(n), 1.0)
+            assert np.all(np.abs(comp.outputs["core_y"]) <= limit)
+            assert np.all(comp.outputs["core_y"] <= 0.05 * (n + 1) + 1e-9)
+    y = float(re.search(r"moved to y = ([-\d.e]+) R", str(err.value)).group(1))
+    assert limit < y < limit + 0.05
+    assert 30 < comp.t < 60    # at most u_y t: not before t = 30; measured t = 34, x = -1.2
 
 
 def outside_velocity(lower, upper, d: float, probes: np.ndarray) -> np.ndarray:
