@@ -8,10 +8,12 @@ FMU_DIR := build/fmus
 .PHONY: demo test lint fmus clean bench paper
 
 # `make paper`: the paper's figure sweeps, each resumable (a rerun skips finished cases), then one
-# report of the fig2, fig3 and fig4 folders together (README.md, "Reproducing the paper")
+# report of the fig2, fig3 and fig4 folders together, and one with fig4_steady (fig4's cases
+# measured once stationary) in fig4's place (README.md, "Reproducing the paper")
 PAPER := results/paper
-PAPER_SWEEPS := fig2 fig3 fig4 fig6 transverse
+PAPER_SWEEPS := fig2 fig3 fig4 fig6 transverse fig4_steady
 PAPER_REPORT := fig2 fig3 fig4
+PAPER_REPORT_STEADY := fig2 fig3 fig4_steady
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -35,6 +37,7 @@ paper: $(STAMP) fmus
 	    --trims $(PAPER)/trims; \
 	done
 	$(VENV)/bin/encounter plot $(addprefix $(PAPER)/,$(PAPER_REPORT)) --out $(PAPER)
+	$(VENV)/bin/encounter plot $(addprefix $(PAPER)/,$(PAPER_REPORT_STEADY)) --out $(PAPER)/steady
 
 bench: $(STAMP) fmus
 	$(PY) bench/run_all.py

@@ -91,7 +91,8 @@ def test_collective_only_trim_through_the_protocol_holds_the_cyclic():
     assert res.summary["theta1c_deg"] == pytest.approx(0.5, abs=1e-12)
 
 
-FIGURE_FILES = ["fig2.toml", "fig3.toml", "fig4.toml", "fig6.toml", "transverse.toml"]
+FIGURE_FILES = ["fig2.toml", "fig3.toml", "fig4.toml", "fig4_steady.toml", "fig6.toml",
+                "transverse.toml"]
 
 
 @pytest.mark.parametrize("name", FIGURE_FILES)
@@ -115,3 +116,15 @@ def test_figure_files_run_on_the_convergence_studys_h02_configuration(name):
             assert ({k: params[k] for k in same}
                     == {k: ref.resolved["params"][node][k] for k in same}), (name, node)
         assert c.resolved["time"]["steps_per_rev"] == 72
+
+
+def test_fig4_steady_is_fig4_with_the_settle_run_until_stationary():
+    """fig4_steady.toml measures fig4.toml's cases where they are stationary: the same file
+    but for the settle (so the two folders' rows differ only in when the window starts) and
+    the description; fig4's trims serve it (same trim settings)."""
+    fig4, steady = (tomllib.loads((SCENARIOS / n).read_text())
+                    for n in ("fig4.toml", "fig4_steady.toml"))
+    assert steady["time"].pop("settle_max_revs") == 80
+    assert "settle_max_revs" not in fig4["time"]
+    assert fig4.pop("description") != steady.pop("description")
+    assert fig4 == steady
