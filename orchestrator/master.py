@@ -170,8 +170,11 @@ class FmiLog:
         if self.echo and (status >= 1 and verbosity() >= 1 or verbosity() >= 2):
             print(f"[FMU {inst}] {cat}: {msg}")
 
-    def last(self, instance: str | None = None, n: int = 5) -> str:
-        sel = [m for m in self.messages if instance is None or m[0] == instance]
+    def last(self, instance: str | None = None, n: int = 5, since: int = 0) -> str:
+        """The last n messages of ``instance`` (every instance: None) from message number
+        ``since`` on: a node passes the count at its creation, so that a log shared by the
+        cases of a sweep's trim group never quotes an earlier case's FMU of the same name."""
+        sel = [m for m in self.messages[since:] if instance is None or m[0] == instance]
         return " | ".join(m[3] for m in sel[-n:])
 
 
@@ -268,6 +271,7 @@ class FmiNode(NodeRuntime):
             sizes[base] = (c, n + 1)
         super().__init__(name, kind, sizes)
         self.log = log or FmiLog()
+        self._log_start = len(self.log.messages)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -279,7 +283,8 @@ class FmiNode(NodeRuntime):
         try:
             self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as exc:  # fmpy: "Failed to instantiate model"
-            detail = self.log.last(name, 1).splitlines()[0] if self.log.messages else ""
+            detail = self.log.last(name, 1, self._log_start)
+            detail = detail.splitlines()[0] if detail else ""
             raise FmuLoadError(f"FMU {self.fmu_path} ({name}): {exc}"
                                + (f": {detail}" if detail else "")) from None
         self.parameters = dict(parameters or {})
@@ -327,7 +332,8 @@ class FmiNode(NodeRuntime):
             fn(*args)
         except Exception as exc:
             raise ComponentError(f"FMU {self.kind} {self.name!r}: {what} failed ({exc}); "
-                                 f"log: {self.log.last(self.name)}") from exc
+                                 f"log: {self.log.last(self.name, since=self._log_start)}"
+                                 ) from exc
 
     def init_begin(self, t0: float) -> None:
         super().init_begin(t0)

@@ -142,6 +142,7 @@ class Case:
         self.spr = cfg.time.steps_per_rev
         self.dt = 2 * np.pi / self.spr
         self.log = log or FmiLog()
+        self.log_start = len(self.log.messages)   # a sweep's trim group shares one log
         self.rotor = graph.rotor.name
         vortices = graph.nodes_of("Vortex")
         self.vortex = vortices[0].name if vortices else None
@@ -488,7 +489,8 @@ class Case:
                 "trim": {"controls_deg": np.degrees(trim.controls).tolist(), **means,
                          "converged": trim.converged, "iterations": trim.history},
                 "mode": self.cfg.mode, "components": self.cfg.components,
-                "fmu_log_warnings": [m_ for m_ in self.log.messages if m_[1] >= 1][:50]}
+                "fmu_log_warnings": [m_ for m_ in self.log.messages[self.log_start:]
+                                     if m_[1] >= 1][:50]}
 
     def _needed(self, conns) -> set[str]:
         """Nodes whose outputs reach the rotor or the vortex through live links."""

@@ -558,7 +558,7 @@ def run_group(payload: dict) -> list[dict]:
         trim_note = "; ".join(n for n in (trim_note, stored["note"]) if n)
         if trim_note:
             status["trim_note"] = trim_note
-        status["fmu_log"] = [m[3] for m in log.messages if m[1] >= 2][-10:]
+        status["fmu_log"] = [m[3] for m in log.messages[case.log_start:] if m[1] >= 2][-10:]
         store.commit(staging, spec["name"], spec["key"], status)
         pf = store.progress_file(spec["key"])
         if pf.exists():

@@ -139,3 +139,27 @@ def test_orchestrator_reports_unusable_fmus_in_one_line(fmu_dir, tmp_path):
     node = FmiNode("rotor", good, {}, FmiLog(echo=False))  # the good one still loads
     node.terminate()
     assert np.isfinite(DT)
+
+
+def test_a_failing_fmu_quotes_only_its_own_log(fmu_dir):
+    # the cases of a sweep's trim group share one FmiLog, and their FMUs have the same instance
+    # names: a node quotes the messages logged since it was created, never an earlier case's
+    # (measured before 2026-12-24: the second of two failing V cases quoted the first's error)
+    from components.common import ComponentError
+
+    _component("Rotor")
+    path = build_fmu("Rotor", SMALL_BUILD, fmu_dir)
+    log = FmiLog(echo=False)
+    messages = []
+    for solidity in (-0.05, -0.07):
+        node = FmiNode("rotor", path, {"solidity": solidity}, log)
+        node.bind([], [])
+        node.init_begin(0.0)
+        node.init_end()
+        with pytest.raises(ComponentError) as exc:
+            node.step(0.0, DT)
+        node.terminate()
+        messages.append(str(exc.value).split("; log: ", 1)[1])
+    assert "solidity=-0.05" in messages[0]
+    assert "solidity=-0.07" in messages[1] and "solidity=-0.05" not in messages[1]
+    assert any("solidity=-0.05" in m[3] for m in log.messages)   # the log keeps everything
