@@ -222,7 +222,7 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
     assert {(c.level, c.mu) for c in s.cases} == {(0, 0.05), (1, 0.05)}
     by = {c.axes["variant"]: c.resolved for c in s.cases}
     assert set(by) == {"h0.2", "h0.1", "h0.2_D2", "h0.2_spr144", "h0.2_w24", "h0.2_st",
-                       "h0.2_w152"}
+                       "h0.2_w152", "h0.1_w112"}
     d1, d2 = by["h0.2"]["params"], by["h0.2_D2"]["params"]
     for comp in ("W", "V"):
         assert d1[comp]["grid_h"] == d2[comp]["grid_h"]
@@ -233,7 +233,8 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
     assert by["h0.2_spr144"]["time"]["steps_per_rev"] == 2 * by["h0.2"]["time"]["steps_per_rev"]
     # the long window starts where the h0.2 window starts: same spin-up, trim and settling
     w8 = by["h0.2"]["time"]
-    for name, revs in (("h0.2_w24", 24), ("h0.2_w152", 152)):
+    assert by["h0.1_w112"]["params"] == by["h0.1"]["params"]
+    for name, revs in (("h0.2_w24", 24), ("h0.2_w152", 152), ("h0.1_w112", 112)):
         long = by[name]["time"]
         assert (w8["window_revs"], long["window_revs"]) == (8, revs)
         assert {k: v for k, v in w8.items() if k != "window_revs"} == \
