@@ -218,8 +218,8 @@ class Case:
                 self.on_trimmed(trimmed)
         enc = self.encounter = self.introduce(live, trim)
         self.settle(enc)
-        summary = self.measure(enc, trim)
-        return self.result(enc, trim, summary, trimmed, time.perf_counter() - wall0)
+        summary = self.measure(enc)
+        return self.result(enc, summary, trimmed, time.perf_counter() - wall0)
 
     def start(self, out_dir: Path | None, controls0=None,
               trimmed: Trimmed | None = None) -> _Live:
@@ -438,13 +438,13 @@ class Case:
         tm = self.cfg.time
         return max(tm.settle_revs, tm.settle_max_revs)
 
-    def measure(self, enc: _Encounter, trim: TrimResult) -> dict:
+    def measure(self, enc: _Encounter) -> dict:
         """Phase 4: ``window_revs`` revolutions recorded; while they fail the stationarity test
         and the settle is shorter than ``settle_max_revs``, one more revolution, the window
         moved on by it (a transient slower than the fixed settle, e.g. the level-0 vortex
         still sinking under the disc at mu = 0.05, docs/convergence.md); the nodes stopped,
         the summary of the window relative to the trim (orchestrator/results.py)."""
-        tm, spr = self.cfg.time, self.spr
+        tm, spr, trim = self.cfg.time, self.spr, enc.trim
         tol_ct, tol_beta_deg = self.cfg.targets.tol_ct, np.degrees(self.cfg.targets.tol_beta)
         self._advance(enc, tm.window_revs * spr)
         settle = tm.settle_revs
@@ -458,9 +458,10 @@ class Case:
         return summarize(enc.recorder, trim, spr, settle * spr, tm.window_revs, tol_ct,
                          tol_beta_deg)
 
-    def result(self, enc: _Encounter, trim: TrimResult, summary: dict, trimmed: Trimmed,
+    def result(self, enc: _Encounter, summary: dict, trimmed: Trimmed,
                wall: float) -> CaseResult:
-        cfg, controls = self.cfg, trim.controls
+        cfg, trim = self.cfg, enc.trim
+        controls = trim.controls
         row = {"graph": self.graph.name, "level": cfg.level_of(self.graph), "sense": self.sense,
                "mu": self.mu, "CT_trim": trim.CT,
                "theta0_deg": float(np.degrees(controls[0])),
