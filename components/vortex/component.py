@@ -385,17 +385,26 @@ class VortexComponent(Component):
             return ("low", "high")
         return ("high",) if along < 0.0 else ("low",)
 
+    def _near_edges(self, centres: np.ndarray) -> np.ndarray:
+        """(K, 3): True where a station's centre (K, 3) is closer than the core window to V's
+        grid edges in a transverse direction (never along the station axis)."""
+        window = self.config.core_window * self.config.rc
+        g = self.grid
+        near = ~((g.lower + window <= centres) & (centres <= g.upper - window))
+        near[:, self.station_axis] = False
+        return near
+
     def _check_core_inside(self, t: float) -> None:
         """The reference axis must keep the core window inside V's grid cross-section, where
         delta can answer and the core centroid can be measured."""
         centres = self.undisturbed_core(t)
+        near = self._near_edges(centres)
         window = self.config.core_window * self.config.rc
         g = self.grid
         along = "xyz"[self.station_axis]
         for d in self.transverse:
-            name, c = "xyz"[d], centres[:, d]
-            lo, hi = g.lower[d] + window, g.upper[d] - window
-            if np.any(c < lo) or np.any(c > hi):
+            if near[:, d].any():
+                name, c = "xyz"[d], centres[:, d]
                 raise ComponentError(
                     f"{self.kind}.do_step at t={t:.6g}: the vortex has moved to {name} = "
                     f"{np.round(c, 4).tolist()} R at {along} = "
@@ -413,6 +422,7 @@ class VortexComponent(Component):
         g = self.grid
         along = "xyz"[self.station_axis]
         centres = np.stack([self.outputs[n] for n in ("core_x", "core_y", "core_z")], axis=1)
+        near = self._near_edges(centres)
         for k, x in enumerate(self.stations):
             c = centres[k]
             if not np.all(np.isfinite(c)):
@@ -423,8 +433,8 @@ class VortexComponent(Component):
                     f"window ({window:.3g} R) around its last centre {last} R; it has left V's "
                     f"grid or dissolved; enlarge V's grid or shorten the run")
             for d in self.transverse:
-                name = "xyz"[d]
-                if not g.lower[d] + window <= c[d] <= g.upper[d] - window:
+                if near[k, d]:
+                    name = "xyz"[d]
                     raise ComponentError(
                         f"{self.kind}.do_step at t={t:.6g}: the free core has moved to {name} = "
                         f"{c[d]:.4g} R at {along} = {x:.4g} R, closer than the core window "
