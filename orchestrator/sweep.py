@@ -18,7 +18,9 @@ starting 2 R ahead of the hub (scenarios/transverse.toml).
 ``"table.key" = value`` entries), for a list of points where the axes are a product (three grid
 spacings, then one larger domain and one shorter time step at the middle one:
 scenarios/convergence.toml); the case names end in the variant's name and the rows carry it in
-a ``variant`` column.
+a ``variant`` column. A variant may also set ``"cases.levels"``, ``"cases.mu"`` or
+``"cases.senses"``: it then runs those cases instead of the run file's (a long window at level 0
+only, scenarios/convergence_low_speed.toml).
 
 The cases are the product of the variants and the axes with the run file's graphs x mu x
 senses. Every axis
@@ -73,6 +75,9 @@ from orchestrator.store import (
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 #: tables a [sweep] axis may name ("table.key")
 AXIS_TABLES = ("rotor", "wake", "vortex", "build", "time", "trim")
+#: what a variant may set besides the axis tables: which cases it runs, so that one scenario
+#: can hold a long or costly variant at the one level or speed it is for
+VARIANT_CASE_KEYS = ("cases.levels", "cases.mu", "cases.senses")
 #: figures a scenario may ask for (``figures = [...]``; default: those its cases can fill)
 FIGURES = ("fig2", "fig3", "fig4", "fig5", "fig6", "transverse")
 #: exit codes after a signal (128 + signal number, the shell's convention)
@@ -329,9 +334,10 @@ def _variants(doc, axes: dict, where: str) -> list[dict]:
             if k == "name":
                 continue
             table, _, key = k.partition(".")
-            if table not in AXIS_TABLES or not key:
+            if k not in VARIANT_CASE_KEYS and (table not in AXIS_TABLES or not key):
                 raise UsageError(f"{where} [[variants]] {name} {k!r}: a setting is "
-                                 f"\"table.key\" with table one of {list(AXIS_TABLES)}")
+                                 f"\"table.key\" with table one of {list(AXIS_TABLES)}, "
+                                 f"or one of {list(VARIANT_CASE_KEYS)}")
             if k in axes:
                 raise UsageError(f"{where} [[variants]] {name} {k!r}: also a [sweep] axis; "
                                  f"set it in one place")

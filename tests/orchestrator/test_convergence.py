@@ -138,11 +138,29 @@ def test_variants_are_cases_with_their_settings():
     assert s.row_axes() == {"variant": [v["name"] for v in VARIANTS]}
 
 
+def test_a_variant_may_choose_its_cases():
+    # a long window wanted at level 0 and one speed only: the variant's cases replace the run
+    # file's levels, speeds and senses; the other variant keeps the run file's
+    variants = [{"name": "h0.5", "wake.grid_h": 0.5},
+                {"name": "long", "wake.grid_h": 0.5, "time.window_revs": 6,
+                 "cases.levels": [0], "cases.mu": [0.0, 0.2], "cases.senses": ["negative"]}]
+    doc = copy.deepcopy(TOY) | {"variants": variants}
+    s = scenario_from_dict(doc)
+    rows = [(c.axes["variant"], c.level, c.mu, c.sense) for c in s.cases]
+    assert rows == [("h0.5", 0, 0.1, "positive"), ("h0.5", 1, 0.1, "positive"),
+                    ("long", 0, 0.0, "negative"), ("long", 0, 0.2, "negative")]
+    assert {c.resolved["time"]["window_revs"] for c in s.cases if c.axes["variant"] == "long"} \
+        == {6}
+    assert doc["cases"]["levels"] == [0, 1]   # the run file is not changed for later variants
+
+
 @pytest.mark.parametrize("variants, needle", [
     ([{"name": "a", "wake.grid_h": 0.3}], "(sweep variant 'a')"),
     ([{"name": "a"}, {"name": "a"}], "name = 'a' repeats"),
     ([{"wake.grid_h": 0.25}], "name = None"),
     ([{"name": "a", "wak.grid_h": 0.25}], "'wak.grid_h'"),
+    ([{"name": "a", "cases.graphs": ["g.toml"]}], "'cases.graphs'"),
+    ([{"name": "a", "cases.mu": [-0.1]}], "-0.1"),
     ([{"name": "a", "time.steps_per_rev": 25}], "steps_per_rev = 25"),
 ])
 def test_bad_variants_are_one_line_errors(tmp_path, capsys, variants, needle):
