@@ -264,6 +264,44 @@ def test_the_low_speed_scenario_varies_grid_domain_and_step_on_the_default_schem
         {k: v for k, v in st.items() if k != "settle_max_revs"}
 
 
+def test_the_long_time_scenario_doubles_each_domain_on_the_paper_grid():
+    # scenarios/convergence_long.toml (issue 10 item 3 for the long-time state): the paper
+    # grid's box D1 twice as wide (the width the D2 variants kept), at levels 0 and 1 for the
+    # standard window and at level 0 over 120 revolutions; D2 (twice as long and deep) over
+    # 120 revolutions; mu 0 and 0.02 at level 0 in the wide box with fig4_steady's settle
+    s = load_scenario(ROOT / "scenarios" / "convergence_long.toml")
+    cases = {(c.axes["variant"], c.level, c.mu, c.sense) for c in s.cases}
+    assert cases == {("W2", 0, 0.05, "positive"), ("W2", 1, 0.05, "positive"),
+                     ("W2_w112", 0, 0.05, "positive"), ("D2_w112", 0, 0.05, "positive")} | {
+        ("W2_st", 0, mu, sense) for mu in (0.0, 0.02) for sense in ("positive", "negative")}
+    by = {c.axes["variant"]: c.resolved for c in s.cases if c.level == 0}
+    paper = {c.mu: c.resolved for c in load_scenario(ROOT / "scenarios" / "fig4.toml").cases
+             if c.level == 0 and c.sense == "positive"}
+    d1 = paper[0.05]["params"]
+    for comp in ("W", "V"):
+        w2, d2 = by["W2"]["params"][comp], by["D2_w112"]["params"][comp]
+        assert w2["grid_h"] == d2["grid_h"] == d1[comp]["grid_h"]
+        assert w2["grid_y0"] == 2 * d1[comp]["grid_y0"] and w2["grid_ny"] == 2 * d1[comp]["grid_ny"]
+        assert (w2["grid_x0"], w2["grid_nx"]) == (d1[comp]["grid_x0"], d1[comp]["grid_nx"])
+        assert -d2["grid_x0"] >= 2 * -d1[comp]["grid_x0"]
+        assert -d2["grid_z0"] >= 1.9 * -d1[comp]["grid_z0"]
+        assert d2["grid_ny"] == d1[comp]["grid_ny"]
+        assert by["W2_w112"]["params"][comp] == w2
+        per_case = ("mu", "sense")
+        assert {k: v for k, v in by["W2_st"]["params"][comp].items() if k not in per_case} == \
+            {k: v for k, v in w2.items() if k not in per_case}
+    # the exchange lattice covers the wide box
+    assert by["W2"]["params"]["W"]["lattice_ny"] == 17
+    assert by["W2"]["params"]["W"]["lattice_origin_y"] == -4.8
+    # the paper's times, with the long window or fig4_steady's settle
+    steady = next(c.resolved for c in load_scenario(ROOT / "scenarios" / "fig4_steady.toml")
+                  .cases)
+    assert by["W2"]["time"] == paper[0.05]["time"]
+    assert by["W2_w112"]["time"] == paper[0.05]["time"] | {"window_revs": 112}
+    assert by["D2_w112"]["time"] == by["W2_w112"]["time"]
+    assert by["W2_st"]["time"] == steady["time"]
+
+
 # -- the command on a toy sweep --------------------------------------------------------------------
 
 def test_encounter_convergence_tabulates_a_toy_sweep(tmp_path, capsys):
