@@ -344,16 +344,32 @@ class VortexComponent(Component):
                                        external=u_ext, background=hook.background, hook=hook,
                                        v_induced=self._v_delta)
         except ComponentError as err:
-            lo, hi = self.grid.lower, self.grid.upper
-            where = "; ".join(
-                f"{name} = [{', '.join(f'{v:.3g}' for v in self.outputs[f'core_{name}'])}] R "
-                f"(V's grid {lo[d]:.3g} to {hi[d]:.3g})"
-                for d, name in enumerate("xyz") if d != self.station_axis)
-            raise ComponentError(
-                f"{self.kind}.do_step at t={t:.6g}: {err}. The free core was last at {where}: "
-                f"a core driven against a face of V's grid (at mu <= 0.02 the wake pushes it "
-                f"down through the box) grows there; a larger grid_n* or a shorter run") from err
+            raise ComponentError(f"{self.kind}.do_step at t={t:.6g}: {err}. "
+                                 f"{self._where_delta_peaks()}") from err
         return n
+
+    def _where_delta_peaks(self) -> str:
+        """Where delta is largest, against the undisturbed core's peak vorticity and the last
+        core centres: what a step that needs too many CFL sub-steps is told. A free core at a
+        face is refused before that (_check_free_core_inside), so what is left is delta itself
+        growing, which V's cell-centred transport allows (docs/vortex.md "A burst of delta")."""
+        mag = np.sqrt((self.delta ** 2).sum(axis=0))
+        i = np.unravel_index(int(np.argmax(mag)), mag.shape)
+        at = self.grid.lower + (np.array(i) + 0.5) * self.grid.h
+        peak = float(np.max(self.profile.vorticity(np.linspace(0.0, 2.0, 201) * self.config.rc)))
+        cores = "; ".join(
+            f"{name} = [{', '.join(f'{v:.3g}' for v in self.outputs[f'core_{name}'])}]"
+            for d, name in enumerate("xyz") if d != self.station_axis)
+        v_ext = float(np.max(np.abs(self.inputs["v_ext"])))
+        told = (f"V's perturbation delta is largest at ({', '.join(f'{a:.3g}' for a in at)}) R, "
+                f"|delta| = {mag[i]:.4g}, {mag[i] / peak:.3g} times the undisturbed core's peak "
+                f"vorticity {peak:.3g}; the free core was last at {cores} R; the largest "
+                f"component of the external velocity v_ext is {v_ext:.4g}")
+        if mag[i] > peak:
+            return (told + ": delta is growing at the grid scale, as V's cell-centred transport "
+                    "lets it where a wake strains it for a long time (level 0 at mu = 0 in the "
+                    "hover wake; docs/vortex.md \"A burst of delta\"); shorten the run")
+        return told + ": the velocity comes from outside V; check the component that sends v_ext"
 
     def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:
         """Velocity of the reference vortex over the coming step: the mean of the external

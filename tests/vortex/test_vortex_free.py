@@ -338,6 +338,39 @@ def test_free_core_reaching_the_grid_edge_is_an_error_naming_the_position():
     assert 30 < comp.t < 60    # at most u_y t: not before t = 30; measured t = 34, x = -1.2
 
 
+def test_a_step_needing_too_many_sub_steps_says_where_delta_peaks():
+    # Level 0 at mu = 0 in a box twice the paper's width: delta grew at the grid scale below
+    # the hub from about revolution 16 until V's own velocity needed 72 CFL sub-steps
+    # (docs/vortex.md "A burst of delta"); the error used to blame a core driven against a
+    # face, which was 3.9 R away. Here a spike of delta at one cell (|delta| = 1000, the
+    # undisturbed core's peak 2.718 vc / rc = 0.52) induces |v| ~ 1000 h / (4 pi) ~ 12 at its
+    # neighbours, so a step of dt = 1 at h = 0.15 needs more than 64 sub-steps. The error
+    # names the cell's centre, the ratio to the core's peak, and that delta is what grows;
+    # with delta = 0 and a huge external velocity it says the velocity comes from outside.
+    comp = _cross_flow_component([0.0, 0.0, 0.0], reference_motion="fixed")
+    comp.steady_shortcut = False
+    i, j, k = 10, 20, 5
+    comp.delta[2, i, j, k] = 1000.0
+    centre = comp.grid.lower + (np.array([i, j, k]) + 0.5) * comp.grid.h
+    peak = 2.718281828 * comp.config.vc / comp.config.rc
+    with pytest.raises(ComponentError, match="CFL sub-steps") as err:
+        comp.do_step(0.0, 1.0)
+    msg = str(err.value)
+    got = re.search(r"largest at \(([-\d.e]+), ([-\d.e]+), ([-\d.e]+)\) R, \|delta\| = ([\d.e+]+), "
+                    r"([\d.e+]+) times the undisturbed core's peak vorticity ([\d.e]+)", msg)
+    assert got, msg
+    assert np.allclose([float(g) for g in got.groups()[:3]], centre, atol=0.005)
+    assert float(got.group(4)) == pytest.approx(1000.0, rel=1e-3)
+    assert float(got.group(6)) == pytest.approx(peak, rel=0.01)
+    assert float(got.group(5)) == pytest.approx(1000.0 / peak, rel=0.01)
+    assert "growing at the grid scale" in msg and "against a face" not in msg
+    outside = _cross_flow_component([0.0, 0.0, 30.0], reference_motion="fixed")
+    with pytest.raises(ComponentError, match="CFL sub-steps") as err:
+        outside.do_step(0.0, 1.0)
+    assert "|delta| = 0," in str(err.value)
+    assert "external velocity v_ext is 30: the velocity comes from outside V" in str(err.value)
+
+
 def outside_velocity(lower, upper, d: float, probes: np.ndarray) -> np.ndarray:
     """Biot-Savart velocity at probes of the vorticity *outside* the box [lower, upper] of
     omega0(x - d z_hat) - omega0(x) (d > 0: the displacement dipole) or of omega0 itself
