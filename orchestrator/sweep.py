@@ -54,6 +54,7 @@ import json
 import logging
 import os
 import re
+import shutil
 import signal
 import sys
 import time
@@ -565,12 +566,35 @@ def run_group(payload: dict) -> list[dict]:
         if trim_note:
             status["trim_note"] = trim_note
         status["fmu_log"] = [m[3] for m in log.messages[case.log_start:] if m[1] >= 2][-10:]
-        store.commit(staging, spec["name"], spec["key"], status)
+        earlier = _kept_over_stop(store, spec, status)
+        if earlier is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+            status = earlier
+        else:
+            store.commit(staging, spec["name"], spec["key"], status)
         pf = store.progress_file(spec["key"])
         if pf.exists():
             pf.unlink()
         out.append(status)
     return out
+
+
+def _kept_over_stop(store: CaseStore, spec: dict, status: dict) -> dict | None:
+    """The earlier attempt's status, when this attempt was stopped before the simulated time
+    an earlier failed or stopped attempt of the same case reached: that folder and its
+    history stay (a rerun starts from the trim, so a stop in its first revolutions would
+    replace, say, 40 revolutions of a failed settle with one). None: commit this attempt."""
+    if status["status"] != "incomplete":
+        return None
+    earlier = store.status(spec["name"], spec["key"])
+    if not earlier or earlier.get("status") not in ("failed", "incomplete"):
+        return None
+    t_old = earlier.get("t_fail", earlier.get("t_reached"))
+    if t_old is None or float(t_old) < float(status["t_reached"]):
+        return None
+    return {**earlier, "rerun_note": f"a rerun was stopped at t = {status['t_reached']:.6g}, "
+                                     f"before the t = {float(t_old):.6g} this attempt "
+                                     f"reached; this attempt's folder is kept"}
 
 
 def _partial_history(case, cfg, staging: Path, resolved: dict, status: dict) -> dict:
@@ -825,6 +849,8 @@ def _report(st: dict, echo, bar) -> None:
         msg = f"  {name:<44} FAILED: {st['component']} t={st['t_fail']}: {st['error']}"
     else:
         msg = f"  {name:<44} incomplete ({st.get('reason', '')})"
+    if st.get("rerun_note"):
+        msg += f"; {st['rerun_note']}"
     if bar is not None:
         bar.write(msg, file=sys.stderr)
         if s in ("done", "failed"):

@@ -523,8 +523,9 @@ def test_an_exception_in_the_vortex_is_a_failure_row(tmp_path, monkeypatch):
 
 def test_a_stopped_case_keeps_its_history_for_encounter_windows(tmp_path, monkeypatch):
     """A case stopped (SIGINT/SIGTERM) during a long settle keeps the revolutions it ran:
-    history.csv and a case.json without a summary, so `encounter windows` measures them; the
-    rerun computes the case from the start and replaces the folder."""
+    history.csv and a case.json without a summary, so `encounter windows` measures them; a
+    rerun stopped before that time keeps them; the rerun that completes computes the case from
+    the start and replaces the folder."""
     pytest.importorskip("components.vortex")
     from components.vortex import VortexComponent
     from orchestrator import sweep
@@ -561,7 +562,19 @@ def test_a_stopped_case_keeps_its_history_for_encounter_windows(tmp_path, monkey
     assert tables[2][1]["dCT_over_CT"] == direct["dCT_over_CT"]
     assert "was stopped before its window was complete" in format_windows(case.name, meta,
                                                                            tables)
+    # a rerun stopped earlier in the case (1 revolution in) leaves the 3 revolutions alone
+    t_stop = 3 * 2 * np.pi
+    sweep._STOP["signal"] = None
+    said = []
+    rows, stopped = run_sweep(scen, tmp_path, workers=0, progress=False, echo=said.append)
+    assert stopped == signal.SIGINT and rows[0]["status"] == "incomplete"
+    assert any("before the t = 31.4159 this attempt reached; this attempt's folder is kept"
+               in m for m in said), said
+    assert json.loads((case / "status.json").read_text()) == st
+    assert Recorder.from_history(read_history(case / "history.csv"), meta["t_intro"]).n == 36
+    assert not list(tmp_path.glob(".tmp-*"))
     monkeypatch.setattr(VortexComponent, "do_step", step)
+    sweep._STOP["signal"] = None
     rows, stopped = run_sweep(scen, tmp_path, workers=0, progress=False, echo=lambda *_: None)
     assert stopped is None and rows[0]["status"] == "done"
     assert "summary" in json.loads((case / "case.json").read_text())
