@@ -273,11 +273,13 @@ def test_the_long_time_scenario_doubles_each_domain_on_the_paper_grid():
     cases = {(c.axes["variant"], c.level, c.mu, c.sense) for c in s.cases}
     assert cases == {("W2", 0, 0.05, "positive"), ("W2", 1, 0.05, "positive"),
                      ("W2_w112", 0, 0.05, "positive"), ("D2_w112", 0, 0.05, "positive")} | {
-        ("W2_st", 0, mu, sense) for mu in (0.0, 0.02) for sense in ("positive", "negative")}
+        (var, level, mu, sense) for var, level in (("W2_st", 0), ("W2_lowmu", 1))
+        for mu in (0.0, 0.02) for sense in ("positive", "negative")}
     by = {c.axes["variant"]: c.resolved for c in s.cases if c.level == 0}
     paper = {c.mu: c.resolved for c in load_scenario(ROOT / "scenarios" / "fig4.toml").cases
              if c.level == 0 and c.sense == "positive"}
     d1 = paper[0.05]["params"]
+    per_case = ("mu", "sense")
     for comp in ("W", "V"):
         w2, d2 = by["W2"]["params"][comp], by["D2_w112"]["params"][comp]
         assert w2["grid_h"] == d2["grid_h"] == d1[comp]["grid_h"]
@@ -287,7 +289,9 @@ def test_the_long_time_scenario_doubles_each_domain_on_the_paper_grid():
         assert -d2["grid_z0"] >= 1.9 * -d1[comp]["grid_z0"]
         assert d2["grid_ny"] == d1[comp]["grid_ny"]
         assert by["W2_w112"]["params"][comp] == w2
-        per_case = ("mu", "sense")
+        lowmu = next(c.resolved for c in s.cases if c.axes["variant"] == "W2_lowmu")
+        assert {k: v for k, v in lowmu["params"][comp].items() if k not in per_case + ("free",)} \
+            == {k: v for k, v in w2.items() if k not in per_case + ("free",)}
         assert {k: v for k, v in by["W2_st"]["params"][comp].items() if k not in per_case} == \
             {k: v for k, v in w2.items() if k not in per_case}
     # the exchange lattice covers the wide box
@@ -300,6 +304,8 @@ def test_the_long_time_scenario_doubles_each_domain_on_the_paper_grid():
     assert by["W2_w112"]["time"] == paper[0.05]["time"] | {"window_revs": 112}
     assert by["D2_w112"]["time"] == by["W2_w112"]["time"]
     assert by["W2_st"]["time"] == steady["time"]
+    assert next(c.resolved for c in s.cases if c.axes["variant"] == "W2_lowmu")["time"] == \
+        paper[0.05]["time"]
 
 
 # -- the command on a toy sweep --------------------------------------------------------------------
