@@ -20,7 +20,7 @@ spacings, then one larger domain and one shorter time step at the middle one:
 scenarios/convergence.toml); the case names end in the variant's name and the rows carry it in
 a ``variant`` column. A variant may also set ``"cases.levels"``, ``"cases.mu"`` or
 ``"cases.senses"``: it then runs those cases instead of the run file's (a long window at level 0
-only, scenarios/convergence_low_speed.toml).
+only, scenarios/convergence_long.toml).
 
 The cases are the product of the variants and the axes with the run file's graphs x mu x
 senses. Every axis
