@@ -382,7 +382,7 @@ class VortexComponent(Component):
         if u_ext is None or self.config.reference_motion == "fixed":
             return np.zeros(3)
         weights = self.reference.end_weights(self.axis_point(self.t),
-                                             self.config.core_window * self.config.rc,
+                                             self.core_window_radius,
                                              self.reference_ends())
         u = np.einsum("cijk,ijk->c", u_ext, weights) / float(weights.sum())
         return u - (u @ self.axis) * self.axis
@@ -401,10 +401,16 @@ class VortexComponent(Component):
             return ("low", "high")
         return ("high",) if along < 0.0 else ("low",)
 
+    @property
+    def core_window_radius(self) -> float:
+        """R_w = core_window r_c (R): how far around a core centre its centroid is sought, and
+        how close to the grid's transverse edges a core may come."""
+        return self.config.core_window * self.config.rc
+
     def _near_edges(self, centres: np.ndarray) -> np.ndarray:
         """(K, 3): True where a station's centre (K, 3) is closer than the core window to V's
         grid edges in a transverse direction (never along the station axis)."""
-        window = self.config.core_window * self.config.rc
+        window = self.core_window_radius
         g = self.grid
         near = ~((g.lower + window <= centres) & (centres <= g.upper - window))
         near[:, self.station_axis] = False
@@ -415,7 +421,7 @@ class VortexComponent(Component):
         delta can answer and the core centroid can be measured."""
         centres = self.undisturbed_core(t)
         near = self._near_edges(centres)
-        window = self.config.core_window * self.config.rc
+        window = self.core_window_radius
         g = self.grid
         along = "xyz"[self.station_axis]
         for d in self.transverse:
@@ -434,7 +440,7 @@ class VortexComponent(Component):
         reference vortex stands in for it undisplaced, and its centroid is cut by the face.
         Reported instead of carried on with a truncated vortex (at mu <= 0.02 the wake pushes
         the paper box's core 1.5-2.4 R sideways within 30-75 revolutions, docs/vortex.md)."""
-        window = self.config.core_window * self.config.rc
+        window = self.core_window_radius
         g = self.grid
         along = "xyz"[self.station_axis]
         centres = np.stack([self.outputs[n] for n in ("core_x", "core_y", "core_z")], axis=1)
@@ -496,7 +502,7 @@ class VortexComponent(Component):
         w0_axial = np.moveaxis(self.reference.omega0_component(self.axis_point(self.t), d), d, 0)
         delta_axial = np.moveaxis(self.delta[d], d, 0)
         c_d, c_a, c_b = g.axis_centres(d), g.axis_centres(a), g.axis_centres(b)
-        window = self.config.core_window * self.config.rc
+        window = self.core_window_radius
         sign = -self.s * (1.0 if self.axis[d] >= 0 else -1.0)
         out = np.empty((self.stations.size, 3))
         for k, x in enumerate(self.stations):
