@@ -118,6 +118,13 @@ class VortexConfig(ExchangeLatticeConfig):
     stretching: str = param("gradient", "", "stretching term of the perturbation's "
                             "transport, as W's (components/vtm/solver.py; the choice measured "
                             "in docs/vortex.md)", choices=STRETCHING)
+    transport_scheme: str = param("waf", "", "transport of delta, as W's "
+                                  "(components/vtm/solver.py): 'waf' (cell-centred split WAF "
+                                  "advection with the stretching term around it) or 'staggered' "
+                                  "(face-centred delta, constrained transport, the source Q as "
+                                  "the edge EMF u' x omega0, so delta stays solenoidal; ignores "
+                                  "'stretching'; docs/vortex.md 'Staggered delta')",
+                                  choices=("waf", "staggered"))
     coupling: str = param("extrapolated", "", "second-order omega -> v coupling of a sub-step, "
                           "as W's (components/vtm/solver.py)", choices=COUPLINGS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
@@ -209,7 +216,8 @@ class VortexComponent(Component):
                              stretching=config.stretching, coupling=config.coupling,
                              source="perturbation", project_interval=0.0,
                              precision=config.velocity_precision,
-                             velocity_method=config.velocity_method)
+                             velocity_method=config.velocity_method,
+                             scheme=config.transport_scheme)
 
     # -- construction ------------------------------------------------------------------------
     def __init__(self, config: VortexConfig | None = None):
@@ -337,7 +345,8 @@ class VortexComponent(Component):
         """delta from t to t + dt by the shared solver; the number of sub-steps."""
         if self.steady_shortcut and not np.any(self.delta) and (u_ext is None or not np.any(u_ext)):
             return 1  # exact steady state of Eq. (P): nothing transported, no source
-        hook = PerturbationResponse(self.reference, p_start, motion, t)
+        hook = PerturbationResponse(self.reference, p_start, motion, t,
+                                    (-self.config.mu, 0.0, 0.0))
         # v(delta) of the outputs at t is that of the delta the step starts from
         try:
             _, n = self.solver.advance(self.delta, t, dt, uniform=(-self.config.mu, 0.0, 0.0),
@@ -365,11 +374,45 @@ class VortexComponent(Component):
                 f"|delta| = {mag[i]:.4g}, {mag[i] / peak:.3g} times the undisturbed core's peak "
                 f"vorticity {peak:.3g}; the free core was last at {cores} R; the largest "
                 f"component of the external velocity v_ext is {v_ext:.4g}")
-        if mag[i] > peak:
+        if mag[i] > peak and self.config.transport_scheme == "waf":
             return (told + ": delta is growing at the grid scale, as V's cell-centred transport "
                     "lets it where a wake strains it for a long time (level 0 at mu = 0 in the "
-                    "hover wake; docs/vortex.md \"A burst of delta\"); shorten the run")
+                    "hover wake; docs/vortex.md \"A burst of delta\"); shorten the run or use "
+                    "transport_scheme='staggered'")
+        if mag[i] > peak:
+            return (told + ": delta is growing beyond the undisturbed core's vorticity; "
+                    "refine V's grid (grid_h) or shorten the run")
         return told + ": the velocity comes from outside V; check the component that sends v_ext"
+
+    def set_perturbation(self, potential) -> None:
+        """Start delta from curl A: A the vector potential as line averages along the cell
+        edges, (A_x, A_y, A_z) of shapes (nx, ny + 1, nz + 1), (nx + 1, ny, nz + 1),
+        (nx + 1, ny + 1, nz) (the edges of components/vtm/_staggered_kernels.py). The face
+        averages of delta are then the compact curl of A (Stokes' theorem: exact for exact line
+        averages), which has no compact divergence, so the perturbed vortex is solenoidal;
+        transport_scheme 'staggered' starts from them, 'waf' from their cell averages. Free
+        mode, after initialize (an initial bend, for example, to test the vortex's own
+        dynamics)."""
+        from components.vtm import _staggered_kernels as sk
+        from components.vtm.staggered import StaggeredVorticity
+
+        if not (self.config.free and self._initialized):
+            raise ComponentError(f"{self.kind}.set_perturbation: needs free=True and "
+                                 "initialize() first")
+        field = self.solver.faces if self.solver.faces is not None else StaggeredVorticity(
+            self.grid)
+        nx, ny, nz = self.grid.shape
+        want = [(nx, ny + 1, nz + 1), (nx + 1, ny, nz + 1), (nx + 1, ny + 1, nz)]
+        a = [np.ascontiguousarray(p, dtype=np.float64) for p in potential]
+        if len(a) != 3 or any(x.shape != w for x, w in zip(a, want)):
+            raise ValueError(f"{self.kind}.set_perturbation: the potential's arrays have shapes "
+                             f"{[x.shape for x in a]}, expected {want} (the cell edges)")
+        if not all(np.all(np.isfinite(x)) for x in a):
+            raise ValueError(f"{self.kind}.set_perturbation: the potential is not finite")
+        sk.curl_rate(*a, self.grid.h, *field.faces)
+        field.cells(out=self.delta)
+        self._v_delta = None
+        self._update_outputs()
 
     def reference_velocity(self, u_ext: np.ndarray | None) -> np.ndarray:
         """Velocity of the reference vortex over the coming step: the mean of the external

@@ -38,6 +38,13 @@ rate 0.26 in the core) rotates the freshly displaced core before v(delta) answer
 cross-flow the core drifts sideways at ~12 % of the cross-flow speed (measured, docs/vortex.md);
 with the mid-step velocity, under 2 %.
 
+On the staggered transport (VortexConfig.transport_scheme = "staggered") delta holds face
+averages instead, carried by the constrained transport of components/vtm/staggered.py, and Q is
+applied as curl(u' x omega0) (equal to Eq. (P)'s Q, since div omega0 = div u' = 0): the compact
+curl of the edge EMF u' x omega0, with omega0 as exact line averages along the edges, so the
+compact divergence of delta stays zero whatever u' is, and the face rate of a uniform u' is the
+exact face average of -u' . grad omega0 (ReferenceVortex.add_source_staggered).
+
 Truncation (DESIGN.md section 1): v0 is exact everywhere, so the ln r growth of the circulation
 is never cut in the velocity. What is truncated is the response: only the part of omega0 inside
 V's grid can be disturbed, because delta lives on the grid and Q is applied there. Outside the
@@ -165,6 +172,31 @@ def face_difference_profile(grid, axis_point, axis, f, d: int, nq: int = 4,
     return np.diff(face, axis=d) / grid.h
 
 
+def edge_average_profile(grid, axis_point, axis, f, c: int, nq: int = 4,
+                         thin: int | None = None) -> np.ndarray:
+    """Line averages of f(r) along the cell edges parallel to grid axis c, by nq-point Gauss
+    quadrature: the edges of the staggered layout (components/vtm/_staggered_kernels.py), at
+    cell centres along c and at face coordinates along the two other axes, so the shape is
+    (nx, ny + 1, nz + 1) for c = 0 and so on. By Stokes' theorem, the line integrals of
+    u' x omega0 around a face are the exact rate of change of the flux through it for a uniform
+    u'; these averages make them exact up to the quadrature. thin: as in cell_average_profile
+    (f does not vary along it: one entry computed and broadcast, read-only)."""
+    coords = [grid.axis_centres(d) if d == c else
+              grid.origin[d] + grid.h * np.arange(grid.shape[d] + 1) for d in range(3)]
+    shape = tuple(a.size for a in coords)
+    if thin is not None:
+        coords[thin] = coords[thin][:1]
+    off, wts = gauss_offsets(grid.h, nq) if c != thin else (np.zeros(1), np.ones(1))
+    out = np.zeros([a.size for a in coords])
+    for a, wa in zip(off, wts):
+        axes = list(coords)
+        axes[c] = coords[c] + a
+        pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1)
+        _, r = radial_frame(pts, axis_point, axis)
+        out += wa * f(r)
+    return np.broadcast_to(out, shape)
+
+
 class ReferenceVortex:
     """The undisturbed vortex omega0 on V's grid and its response source Q of Eq. (P): V's hook
     into the shared vorticity solver (components/vtm/solver.py), which does the rest.
@@ -182,6 +214,7 @@ class ReferenceVortex:
         self.centres = np.moveaxis(grid.centres(), 0, -1)  # (nx, ny, nz, 3)
         self.nq = int(nq)
         self._cache: OrderedDict = OrderedDict()
+        self._edge_work = None   # add_source_staggered's edge velocities, EMFs and rates
 
     # -- the undisturbed vortex on the grid ---------------------------------------------------
     def _undisturbed(self, axis_point: np.ndarray) -> dict:
@@ -264,6 +297,83 @@ class ReferenceVortex:
             und[key] = out / len(ends)
         return und[key]
 
+    def _edge_profiles(self, axis_point: np.ndarray) -> list[np.ndarray | None]:
+        """edge_average_profile of omega(r) for the edges along x, y, z (None where the EMF
+        u' x omega0 has no component along that edge: omega0 is along the axis a, so the EMF
+        along c needs a_{c+1} or a_{c+2}), cached with the undisturbed fields."""
+        und = self._undisturbed(axis_point)
+        if "edges" not in und:
+            a = self.axis
+            und["edges"] = [
+                edge_average_profile(self.grid, axis_point, a, self.profile.vorticity, c,
+                                     self.nq, und["thin"])
+                if (a[(c + 1) % 3] != 0.0 or a[(c + 2) % 3] != 0.0) else None
+                for c in range(3)]
+        return und["edges"]
+
+    def add_source_staggered(self, field, scale: float, u_prime: np.ndarray,
+                             axis_point: np.ndarray, carrier: np.ndarray) -> None:
+        """The source of Eq. (P) on a face field (components.vtm.staggered.StaggeredVorticity):
+        Q = curl(u' x omega0) (which is Eq. (P)'s Q, since div omega0 = 0 and div u' = 0),
+        applied as the compact curl of the edge EMF E = u' x omega0, so the compact divergence
+        of delta stays what it was (zero) for any u'. On the edges along c,
+        E_c = -s <omega>_c (u'_{c+1} a_{c+2} - u'_{c+2} a_{c+1}), with <omega>_c the edge line
+        average of the undisturbed profile (edge_average_profile) and u' the mean of the four
+        cell values around the edge, as the transport's edge velocities. faces += scale * Q.
+
+        carrier: the whole velocity that carries delta (3, nx, ny, nz). On the edges that lie in
+        an end face of the grid (normal to the grid direction closest to the axis, the faces
+        the vortex crosses) where it points into the grid, E is zero: there the vortex enters
+        undisturbed (the cell scheme's zero inflow ghosts), so the normal component of delta on
+        that face must stay zero; a source there would displace the vortex at the very face
+        where the undisturbed reference outside joins it, and no transport would carry it off
+        (a face value changes only by the EMFs in its own plane). On the side faces the source
+        is kept: it puts nothing on their normal component for a uniform u' (E there does not
+        vary along the axis), and zeroing it would cut the core's tail at the face."""
+        from components.vtm import _staggered_kernels as sk
+
+        profiles_ = self._edge_profiles(axis_point)
+        if self._edge_work is None:
+            nx, ny, nz = self.grid.shape
+            self._edge_work = (
+                [np.empty((2, nx, ny + 1, nz + 1)), np.empty((2, nx + 1, ny, nz + 1)),
+                 np.empty((2, nx + 1, ny + 1, nz))],
+                [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
+                 np.empty((nx + 1, ny + 1, nz))],
+                [np.empty_like(f) for f in field.faces],
+                [np.empty((2, nx, ny + 1, nz + 1)), np.empty((2, nx + 1, ny, nz + 1)),
+                 np.empty((2, nx + 1, ny + 1, nz))])
+        edge_vel, emfs, rates, edge_carrier = self._edge_work
+        sk.edge_velocity(np.ascontiguousarray(u_prime, dtype=np.float64),
+                         edge_vel[2], edge_vel[0], edge_vel[1])
+        sk.edge_velocity(np.ascontiguousarray(carrier, dtype=np.float64),
+                         edge_carrier[2], edge_carrier[0], edge_carrier[1])
+        a = self.axis
+        ends = int(np.argmax(np.abs(a)))   # the faces the axis crosses are normal to it
+        for c in range(3):
+            prof = profiles_[c]
+            e = emfs[c]
+            if prof is None:
+                e[...] = 0.0
+                continue
+            v1, v2 = edge_vel[c]   # u'_{c+1}, u'_{c+2} on the edges along c
+            np.multiply(v1, a[(c + 2) % 3], out=e)
+            e -= a[(c + 1) % 3] * v2
+            e *= prof
+            e *= -self.sense
+            for m, d in enumerate(((c + 1) % 3, (c + 2) % 3)):
+                if d != ends:
+                    continue
+                normal = edge_carrier[c][m]           # v_d on the edges along c
+                for end, inward in ((0, 1.0), (-1, -1.0)):
+                    plane = [slice(None)] * 3
+                    plane[d] = end
+                    plane = tuple(plane)
+                    e[plane] = np.where(inward * normal[plane] > 0.0, 0.0, e[plane])
+        sk.curl_rate(*emfs, self.grid.h, *rates)
+        for f, q in zip(field.faces, rates):
+            f += scale * q
+
     def v0(self, axis_point: np.ndarray) -> np.ndarray:
         """v0 at the cell centres (a copy), (3, nx, ny, nz)."""
         return self._undisturbed(axis_point)["v0"].copy()
@@ -299,8 +409,10 @@ class PerturbationResponse:
     needs_velocity = True
 
     def __init__(self, reference: ReferenceVortex, axis_point0: np.ndarray, drift: np.ndarray,
-                 t: float):
+                 t: float, uniform=(0.0, 0.0, 0.0)):
         self.reference, self.axis_point0, self.drift, self.t = reference, axis_point0, drift, t
+        #: the free stream, which with v0 and u' carries delta (the staggered source's inflow)
+        self.uniform = np.asarray(uniform, dtype=float)[:, None, None, None]
 
     def axis_point(self, e: float) -> np.ndarray:
         return self.axis_point0 + self.drift * (self.t + e)
@@ -310,8 +422,14 @@ class PerturbationResponse:
         return self.reference._undisturbed(self.axis_point0 + self.drift * s)["v0"]
 
     def add(self, delta, a, b, u_prime, side, trial) -> None:
-        self.reference.add_source(delta, b - a, u_prime,
-                                  self.axis_point(a if side == "before" else b))
+        """delta: the cell field, or the solver's face field (transport_scheme 'staggered')."""
+        e = a if side == "before" else b
+        p = self.axis_point(e)
+        if isinstance(delta, np.ndarray):
+            self.reference.add_source(delta, b - a, u_prime, p)
+        else:
+            carrier = u_prime + self.background(self.t + e) + self.uniform
+            self.reference.add_source_staggered(delta, b - a, u_prime, p, carrier)
 
 
 def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: float, guess,

@@ -115,10 +115,11 @@ def validate_options(o: SolverOptions, who: str = "VorticitySolver") -> None:
                          f"{list(DIFFERENCE_ORDERS)}")
     if o.scheme not in SCHEMES:
         raise ValueError(f"{who}: scheme={o.scheme!r} is not one of {list(SCHEMES)}")
-    if o.scheme == "staggered" and o.source not in ("none", "deposit:staggered"):
+    if o.scheme == "staggered" and o.source not in ("none", "deposit:staggered",
+                                                    "perturbation"):
         raise ValueError(f"{who}: scheme='staggered' with source={o.source!r}: the face field "
-                         "takes the staggered deposit only (deposit_kernel='staggered'), and zero "
-                         "inflow only (not V's perturbation)")
+                         "takes the staggered deposit only (deposit_kernel='staggered'), or V's "
+                         "perturbation source as an edge EMF")
     if o.source == "deposit:staggered" and o.scheme != "staggered":
         raise ValueError(f"{who}: deposit_kernel='staggered' needs transport_scheme='staggered' "
                          f"(scheme={o.scheme!r} transports a cell-centred field: give it "

@@ -1,4 +1,6 @@
-"""Face-centred vorticity with constrained transport (transport_scheme = "staggered", W only).
+"""Face-centred vorticity with constrained transport (transport_scheme = "staggered": W's
+default; V's perturbation optionally, its source applied as an edge EMF,
+components/vortex/perturbation.py).
 
 A StaggeredVorticity holds omega_x on the x-faces, omega_y on the y-faces and omega_z on the
 z-faces of a Grid's cells (components/vtm/_staggered_kernels.py has the layout, the transport

@@ -96,36 +96,47 @@ def test_vortex_follows_the_field_of_a_second_parallel_vortex():
     assert np.max(np.abs(comp.delta)) > 0.01
 
 
-def _kelvin_wave_rate(ka: float, t_end: float, n_macro: int = 10, amplitude: float = 0.1):
+def _kelvin_wave_rate(ka: float, t_end: float, n_macro: int = 10, amplitude: float = 0.1,
+                      h: float = 0.15, **config):
     """Rotation rate of a planar bending wave y = A cos(k x) of a free Lamb-Oseen vortex
     (r0 = 0.4, Gamma = 0.3375) at the middle station x = 0, from V's core_y / core_z ports.
 
     The grid is 1.5 wavelengths long, so the wave has nodes at both ends, where the vortex joins
     the undisturbed reference outside the grid; cross-section +-1.5 R (3.75 r0); h = 0.15; mu = 0.
-    The initial perturbation is the exact cell-average difference between the bent and the
-    straight vortex, with the axial vorticity tilted along the bent axis (-s omega eta' in y), so
-    that the total field is solenoidal."""
-    from components.vortex.perturbation import cell_average_profile
+    The initial perturbation is the exact difference between the bent and the straight vortex,
+    with the axial vorticity tilted along the bent axis (-s omega eta' in y), so that the total
+    field is solenoidal: delta = curl A, A = (0, 0, A_z), A_z = -s [G(y - eta(x), z) - G(y, z)],
+    G(y, z) = int_-inf^y omega(r) dy' (for the Lamb-Oseen core, G = (Gamma / pi r0^2)
+    e^(-z^2 / r0^2) (r0 sqrt(pi) / 2) (1 + erf(y / r0))), set through V's set_perturbation
+    with the exact line averages of A_z along the z-edges."""
+    from scipy.special import erf
 
-    r0, h = 0.4, 0.15
+    r0 = 0.4
     k = ka / r0
-    nx, ny = int(round(1.5 * 2.0 * np.pi / k / h)), 20
+    nx, ny = int(round(1.5 * 2.0 * np.pi / k / h)), int(round(3.0 / h))
     cfg = VortexConfig(profile="lamb-oseen", free=True, mu=0.0, grid_x0=-0.5 * nx * h,
                        grid_y0=-0.5 * ny * h, grid_z0=-0.5 * ny * h, grid_h=h, grid_nx=nx,
                        grid_ny=ny, grid_nz=ny, lattice_origin_x=-0.5 * nx * h,
                        lattice_origin_y=-0.5 * ny * h, lattice_origin_z=-0.5 * ny * h,
                        lattice_spacing=nx * h, lattice_nx=2, lattice_ny=2, lattice_nz=2,
-                       n_probes=4)
+                       n_probes=4, **config)
     comp = VortexComponent(cfg)
     comp.initialize(0.0)
-    g, prof, x_axis = comp.grid, comp.profile, np.array([1.0, 0.0, 0.0])
-    straight = cell_average_profile(g, np.zeros(3), x_axis, prof.vorticity, thin=0)[0]
-    for i, x in enumerate(g.axis_centres(0)):
-        bent = cell_average_profile(g, np.array([0.0, amplitude * np.cos(k * x), 0.0]), x_axis,
-                                    prof.vorticity, thin=0)[0]
-        comp.delta[0, i] = -(bent - straight)
-        comp.delta[1, i] = bent * amplitude * k * np.sin(k * x)
-    comp._update_outputs()
+    g, prof = comp.grid, comp.profile
+    r0_ = prof.r0
+    half = 0.5 * np.sqrt(np.pi) * r0_
+    x_face = g.origin[0] + h * np.arange(nx + 1)
+    y_face = g.origin[1] + h * np.arange(ny + 1)
+    z_face = g.origin[2] + h * np.arange(ny + 1)
+    # line average of e^(-z^2 / r0^2) over each cell along z
+    z_avg = half * np.diff(erf(z_face / r0_)) / h
+    eta = amplitude * np.cos(k * x_face)
+    big_g = (prof.gamma_total / (np.pi * r0_ ** 2)) * half
+    a_z = -comp.s * big_g * (erf((y_face[None, :] - eta[:, None]) / r0_)
+                             - erf(y_face[None, :] / r0_))
+    a_z = a_z[:, :, None] * z_avg[None, None, :]
+    comp.set_perturbation((np.zeros((nx, ny + 1, ny + 1)), np.zeros((nx + 1, ny, ny + 1)),
+                           a_z))
     mid = int(np.argmin(np.abs(comp.stations)))
     angles = []
     for n in range(n_macro):
@@ -146,15 +157,19 @@ def test_bent_free_vortex_rotates_as_a_kelvin_wave():
     # For V's positive vortex (vorticity along -x) the displacement +y turns towards +z.
     # Two checks, each through V's ports:
     # (a) the k-dependence, free of C: 4 pi omega / (Gamma k^2) at k a = 0.25 exceeds that at
-    #     k a = 0.5 by ln 2 = 0.693. Measured 0.698 (0.7 %); tolerance 5 % (the O((ka)^2) terms,
+    #     k a = 0.5 by ln 2 = 0.693. Measured 0.701 (1.1 %; 0.698 from the cell averages of the bent
+    #     field before the edge potential of 2026-12-24); tolerance 5 % (the O((ka)^2) terms,
     #     ~6 % of the bracket at k a = 0.5 if their coefficient is 1, mostly cancel between the
     #     two).
     # (b) C itself: Moore & Saffman's value with the Gaussian core constant of the ring test
-    #     (A = -0.058, tests/wake/test_ring.py) is C = -gamma_E + A = -0.635. Measured -0.490
-    #     at k a = 0.25 and 0.5, and at h = 0.10 within 0.02: the rate is 10 % (k a = 0.25) and
-    #     19 % (k a = 0.5) above that formula, the same shift of C at both, so the
-    #     discrepancy is in C (the core's response, resolved here by 2.7 cells per r0), not in
-    #     the long-wave dynamics; tolerance 0.2 on C (15 % of the rate at k a = 0.25).
+    #     (A = -0.058, tests/wake/test_ring.py) is C = -gamma_E + A = -0.635. Measured -0.491
+    #     and -0.498 at k a = 0.25 and 0.5 (-0.538, -0.506 at h = 0.10): the rate is 10 %
+    #     (k a = 0.25) and 19 % (k a = 0.5) above that formula, nearly the same shift of C at
+    #     both; tolerance 0.2 on C (15 % of the rate at k a = 0.25). The staggered transport
+    #     of delta (test_vortex_staggered.py) gives C within 0.05 of -0.635 once its
+    #     O((k a)^2) term is extrapolated out, and that term the same at every spacing: the
+    #     cell scheme's shift is its error of the core's response (2.7 cells per r0), which
+    #     happens to cancel most of the O((k a)^2) term in (a).
     rate1, k1, gamma, amp1 = _kelvin_wave_rate(0.25, 100.0)
     rate2, k2, _, amp2 = _kelvin_wave_rate(0.5, 50.0)
     bracket1 = 4.0 * np.pi * rate1 / (gamma * k1 ** 2)

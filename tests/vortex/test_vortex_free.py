@@ -68,7 +68,8 @@ def test_discrete_scheme_itself_keeps_the_undisturbed_vortex():
     assert np.max(np.abs(comp.delta)) == 0.0
 
 
-def _cross_flow_component(u_ext, sense: str = "positive", reference_motion: str = "ends"):
+def _cross_flow_component(u_ext, sense: str = "positive", reference_motion: str = "ends",
+                          **config):
     # A cube of side 4.8 around the vortex at h = 0.15 (V's default spacing), the exchange
     # lattice covering every cell, mu = 0.05 along the axis; u_ext: the external velocity, a
     # 3-vector (uniform) or a function of the lattice nodes (n, 3) -> (n, 3).
@@ -76,7 +77,7 @@ def _cross_flow_component(u_ext, sense: str = "positive", reference_motion: str 
                        grid_h=0.15, grid_nx=32, grid_ny=32, grid_nz=32, lattice_origin_x=-2.5,
                        lattice_origin_y=-2.5, lattice_origin_z=-2.5, lattice_spacing=0.5,
                        lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=20,
-                       reference_motion=reference_motion)
+                       reference_motion=reference_motion, **config)
     comp = VortexComponent(cfg)
     comp.inputs["probe_x"][:] = disc_probes(cfg.n_probes).ravel()
     comp.initialize(0.0)
@@ -248,7 +249,7 @@ def test_upstream_reference_moves_with_the_flow_where_the_stream_brings_the_vort
     assert comp.reference_ends() == ("low",)
 
 
-def _decaying_upwash_run(reference_motion: str, t_end: float):
+def _decaying_upwash_run(reference_motion: str, t_end: float, **config):
     """A vortex along the stream (mu = 0.2, axis +x) in a steady upwash w(x) = w0 / (1 +
     (x / L)^2), w0 = 0.01, L = 1: the field of a disturbance that decays away from it, as the
     rotor's does, but is not zero at V's grid faces (x = +-2.4). Core z at V's stations
@@ -259,7 +260,7 @@ def _decaying_upwash_run(reference_motion: str, t_end: float):
                        grid_h=0.15, grid_nx=32, grid_ny=20, grid_nz=20, lattice_origin_x=-2.5,
                        lattice_origin_y=-2.5, lattice_origin_z=-2.5, lattice_spacing=0.5,
                        lattice_nx=11, lattice_ny=11, lattice_nz=11, n_probes=4,
-                       reference_motion=reference_motion)
+                       reference_motion=reference_motion, **config)
     comp = VortexComponent(cfg)
     comp.initialize(0.0)
     nodes = comp.lattice_nodes

@@ -118,8 +118,11 @@ def test_staggered_scheme_refuses_what_it_cannot_hold():
     with pytest.raises(ValueError, match="project_interval=3.14 with scheme='staggered'"):
         validate_options(SolverOptions(scheme="staggered", source="deposit:staggered",
                                        project_interval=3.14))
-    with pytest.raises(ValueError, match="scheme='staggered' with source='perturbation'"):
-        validate_options(SolverOptions(scheme="staggered", source="perturbation"))
+    # V's perturbation source is taken (as an edge EMF), but not with a projection
+    validate_options(SolverOptions(scheme="staggered", source="perturbation"))
+    with pytest.raises(ValueError, match="project_interval=3.14 with scheme='staggered'"):
+        validate_options(SolverOptions(scheme="staggered", source="perturbation",
+                                       project_interval=3.14))
     g = Grid((0.0, 0.0, 0.0), 0.1, (8, 8, 8))
     with pytest.raises(ValueError, match="zero inflow vorticity only"):
         VorticityTransport(g, scheme="staggered", boundary=np.zeros((3, 12, 12, 12)))
