@@ -1,7 +1,8 @@
 """Cost of one macro step of component V alone (in-process), default grid (70 x 22 x 24 cells,
 h = 0.15) and the short grid of x in [-3, 1.5] (30 x 22 x 24, the default before 2026-12-13),
 72 steps a revolution: frozen, free and undisturbed (the exact steady shortcut), and
-free in a wake-like external flow (a downwash blob over the disc) with each reference motion.
+free in a wake-like external flow (a downwash blob over the disc) with each reference motion,
+and with delta on the staggered transport (transport_scheme = "staggered").
 Also the pieces of a free step: the free-space velocity of delta (one a CFL sub-step, and the
 outputs' solve is the next step's start velocity), the undisturbed vortex's cell averages for a
 moved axis, the core-centre diagnostic and the source term (applied twice a sub-step, Strang
@@ -58,6 +59,8 @@ def main() -> None:
     rows = [("frozen (Eq. 21 at 60 probes + lattice)", True, False, "ends", {}),
             ("free, undisturbed (steady shortcut)", False, False, "ends", {}),
             ("free, downwash, reference 'fixed'", False, True, "fixed", {}),
+            ("free, downwash, 'fixed', staggered delta", False, True, "fixed",
+             {"transport_scheme": "staggered"}),
             ("free, downwash, reference 'ends'", False, True, "ends", {}),
             ("free, downwash, 'ends', short grid", False, True, "ends",
              {"grid_x0": -3.0, "grid_nx": 30})]
@@ -65,7 +68,7 @@ def main() -> None:
     for label, frozen, flow, ref, grid in rows:
         wall, cpu = bench_step(frozen, flow, ref, **grid)
         base = base or wall
-        print(f"  do_step, {label:40s}: {wall * 1e3:7.2f} ms wall, {cpu * 1e3:7.2f} ms CPU "
+        print(f"  do_step, {label:42s}: {wall * 1e3:7.2f} ms wall, {cpu * 1e3:7.2f} ms CPU "
               f"({wall / base:6.1f} x frozen; {wall * 72:5.2f} s a revolution)")
     comp = VortexComponent(VortexConfig(free=True, mu=0.05))
     comp.initialize(0.0)

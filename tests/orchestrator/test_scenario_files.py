@@ -92,7 +92,7 @@ def test_collective_only_trim_through_the_protocol_holds_the_cyclic():
 
 
 FIGURE_FILES = ["fig2.toml", "fig3.toml", "fig4.toml", "fig4_steady.toml", "fig6.toml",
-                "transverse.toml"]
+                "transverse.toml", "v_transport.toml"]
 
 
 @pytest.mark.parametrize("name", FIGURE_FILES)
@@ -116,6 +116,32 @@ def test_figure_files_run_on_the_convergence_studys_h02_configuration(name):
             assert ({k: params[k] for k in same}
                     == {k: ref.resolved["params"][node][k] for k in same}), (name, node)
         assert c.resolved["time"]["steps_per_rev"] == 72
+
+
+def test_v_transport_is_fig4s_level_0_with_delta_on_the_staggered_transport():
+    """v_transport.toml measures what the transport of V's perturbation changes in fig4.toml's
+    level 0: the same file but for the levels, V's transport_scheme and the description, so
+    its rows compare with fig4's level-0 rows case by case."""
+    fig4, other = (tomllib.loads((SCENARIOS / n).read_text())
+                   for n in ("fig4.toml", "v_transport.toml"))
+    assert other["vortex"].pop("transport_scheme") == "staggered"
+    assert "transport_scheme" not in fig4["vortex"]
+    assert (fig4["cases"].pop("levels"), other["cases"].pop("levels")) == ([0, 1], [0])
+    assert fig4.pop("description") != other.pop("description")
+    assert fig4 == other
+    # v_transport_vh.toml: the same at mu 0 and 0.05 with V's spacing halved on each transport
+    vh = tomllib.loads((SCENARIOS / "v_transport_vh.toml").read_text())
+    variants = {v.pop("name"): v for v in vh.pop("variants")}
+    assert vh["cases"].pop("mu") == [0.0, 0.05] and vh["cases"].pop("levels") == [0]
+    assert vh["vortex"].pop("transport_scheme") == "staggered"
+    other["cases"].pop("mu")
+    vh.pop("description")
+    assert vh == other
+    for name, scheme in (("Vh0.15", None), ("waf_Vh0.15", "waf")):
+        v = variants.pop(name)
+        assert v.pop("vortex.grid_h") == 0.15
+        assert v.pop("vortex.transport_scheme", None) == scheme and not v
+    assert not variants
 
 
 def test_fig4_steady_is_fig4_with_the_settle_run_until_stationary():
