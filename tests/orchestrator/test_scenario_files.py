@@ -141,11 +141,11 @@ def test_v_transport_is_fig4s_level_0_with_delta_on_the_staggered_transport():
         v = variants.pop(name)
         assert v.pop("vortex.grid_h") == 0.15
         assert v.pop("vortex.transport_scheme", None) == scheme and not v
-    # and to 0.1 R for the positive vortex
+    # and to 0.1 R
     for name, scheme in (("Vh0.1", None), ("waf_Vh0.1", "waf")):
         v = variants.pop(name)
         assert v.pop("vortex.grid_h") == 0.1
-        assert (v.pop("cases.mu"), v.pop("cases.senses")) == ([0.0, 0.05], ["positive"])
+        assert v.pop("cases.mu") == [0.0, 0.05]
         assert v.pop("vortex.transport_scheme", None) == scheme and not v
     assert not variants
 
