@@ -393,23 +393,21 @@ class VortexComponent(Component):
         transport_scheme 'staggered' starts from them, 'waf' from their cell averages. Free
         mode, after initialize (an initial bend, for example, to test the vortex's own
         dynamics)."""
-        from components.vtm import _staggered_kernels as sk
-        from components.vtm.staggered import StaggeredVorticity
+        from components.vtm.staggered import StaggeredVorticity, edge_shapes
 
         if not (self.config.free and self._initialized):
             raise ComponentError(f"{self.kind}.set_perturbation: needs free=True and "
                                  "initialize() first")
         field = self.solver.faces if self.solver.faces is not None else StaggeredVorticity(
             self.grid)
-        nx, ny, nz = self.grid.shape
-        want = [(nx, ny + 1, nz + 1), (nx + 1, ny, nz + 1), (nx + 1, ny + 1, nz)]
+        want = edge_shapes(self.grid.shape)
         a = [np.ascontiguousarray(p, dtype=np.float64) for p in potential]
         if len(a) != 3 or any(x.shape != w for x, w in zip(a, want)):
             raise ValueError(f"{self.kind}.set_perturbation: the potential's arrays have shapes "
                              f"{[x.shape for x in a]}, expected {want} (the cell edges)")
         if not all(np.all(np.isfinite(x)) for x in a):
             raise ValueError(f"{self.kind}.set_perturbation: the potential is not finite")
-        sk.curl_rate(*a, self.grid.h, *field.faces)
+        field.set_curl(a)
         field.cells(out=self.delta)
         self._v_delta = None
         self._update_outputs()

@@ -62,6 +62,7 @@ import numpy as np
 
 from components.common.threads import kernel_threads
 from components.vortex import _kernels, profiles
+from components.vtm.staggered import edge_shapes, edge_velocities
 
 
 def unit(vector) -> np.ndarray:
@@ -214,7 +215,7 @@ class ReferenceVortex:
         self.centres = np.moveaxis(grid.centres(), 0, -1)  # (nx, ny, nz, 3)
         self.nq = int(nq)
         self._cache: OrderedDict = OrderedDict()
-        self._edge_work = None   # add_source_staggered's edge velocities, EMFs and rates
+        self._edge_emfs = None   # add_source_staggered's EMFs
 
     # -- the undisturbed vortex on the grid ---------------------------------------------------
     def _undisturbed(self, axis_point: np.ndarray) -> dict:
@@ -312,7 +313,7 @@ class ReferenceVortex:
         return und["edges"]
 
     def add_source_staggered(self, field, scale: float, u_prime: np.ndarray,
-                             axis_point: np.ndarray, carrier: np.ndarray) -> None:
+                             axis_point: np.ndarray, uniform: np.ndarray) -> None:
         """The source of Eq. (P) on a face field (components.vtm.staggered.StaggeredVorticity):
         Q = curl(u' x omega0) (which is Eq. (P)'s Q, since div omega0 = 0 and div u' = 0),
         applied as the compact curl of the edge EMF E = u' x omega0, so the compact divergence
@@ -321,38 +322,34 @@ class ReferenceVortex:
         average of the undisturbed profile (edge_average_profile) and u' the mean of the four
         cell values around the edge, as the transport's edge velocities. faces += scale * Q.
 
-        carrier: the whole velocity that carries delta (3, nx, ny, nz). On the edges that lie in
-        an end face of the grid (normal to the grid direction closest to the axis, the faces
-        the vortex crosses) where it points into the grid, E is zero: there the vortex enters
-        undisturbed (the cell scheme's zero inflow ghosts), so the normal component of delta on
-        that face must stay zero; a source there would displace the vortex at the very face
-        where the undisturbed reference outside joins it, and no transport would carry it off
-        (a face value changes only by the EMFs in its own plane). On the side faces the source
-        is kept: it puts nothing on their normal component for a uniform u' (E there does not
-        vary along the axis), and zeroing it would cut the core's tail at the face."""
-        from components.vtm import _staggered_kernels as sk
-
+        uniform: the free stream (3, 1, 1, 1), which with v0 and u' carries delta. On the edges
+        that lie in an end face of the grid (normal to the grid direction closest to the axis,
+        the faces the vortex crosses) where that velocity points into the grid, E is zero:
+        there the vortex enters undisturbed (the cell scheme's zero inflow ghosts), so the
+        normal component of delta on that face must stay zero; a source there would displace
+        the vortex at the very face where the undisturbed reference outside joins it, and no
+        transport would carry it off (a face value changes only by the EMFs in its own plane).
+        On the side faces the source is kept: it puts nothing on their normal component for a
+        uniform u' (E there does not vary along the axis), and zeroing it would cut the core's
+        tail at the face."""
         profiles_ = self._edge_profiles(axis_point)
-        if self._edge_work is None:
-            nx, ny, nz = self.grid.shape
-            self._edge_work = (
-                [np.empty((2, nx, ny + 1, nz + 1)), np.empty((2, nx + 1, ny, nz + 1)),
-                 np.empty((2, nx + 1, ny + 1, nz))],
-                [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
-                 np.empty((nx + 1, ny + 1, nz))],
-                [np.empty_like(f) for f in field.faces],
-                [np.empty((2, nx, ny + 1, nz + 1)), np.empty((2, nx + 1, ny, nz + 1)),
-                 np.empty((2, nx + 1, ny + 1, nz))])
-        edge_vel, emfs, rates, edge_carrier = self._edge_work
-        sk.edge_velocity(np.ascontiguousarray(u_prime, dtype=np.float64),
-                         edge_vel[2], edge_vel[0], edge_vel[1])
-        sk.edge_velocity(np.ascontiguousarray(carrier, dtype=np.float64),
-                         edge_carrier[2], edge_carrier[0], edge_carrier[1])
+        if self._edge_emfs is None:
+            self._edge_emfs = [np.empty(s) for s in edge_shapes(self.grid.shape)]
+        edge_vel = edge_velocities(u_prime)
         a = self.axis
-        ends = int(np.argmax(np.abs(a)))   # the faces the axis crosses are normal to it
+        d = int(np.argmax(np.abs(a)))   # the end faces, which the axis crosses, are normal to d
+        v0 = self._undisturbed(axis_point)["v0"]
+        # the carrying velocity's edge means on the two end-face planes only: the boundary
+        # layer of cells alone gives them (edge_velocity clamps at the faces)
+        inflow = []
+        for end, inward in ((0, 1.0), (-1, -1.0)):
+            layer = [slice(None)] * 4
+            layer[d + 1] = slice(end, end + 1) if end == 0 else slice(end, None)
+            layer = tuple(layer)
+            inflow.append((end, inward, edge_velocities(u_prime[layer] + v0[layer] + uniform)))
         for c in range(3):
             prof = profiles_[c]
-            e = emfs[c]
+            e = self._edge_emfs[c]
             if prof is None:
                 e[...] = 0.0
                 continue
@@ -361,18 +358,16 @@ class ReferenceVortex:
             e -= a[(c + 1) % 3] * v2
             e *= prof
             e *= -self.sense
-            for m, d in enumerate(((c + 1) % 3, (c + 2) % 3)):
-                if d != ends:
-                    continue
-                normal = edge_carrier[c][m]           # v_d on the edges along c
-                for end, inward in ((0, 1.0), (-1, -1.0)):
-                    plane = [slice(None)] * 3
-                    plane[d] = end
-                    plane = tuple(plane)
-                    e[plane] = np.where(inward * normal[plane] > 0.0, 0.0, e[plane])
-        sk.curl_rate(*emfs, self.grid.h, *rates)
-        for f, q in zip(field.faces, rates):
-            f += scale * q
+            if d == c:
+                continue
+            m = 0 if d == (c + 1) % 3 else 1     # v_d is component m of the edge velocities
+            for end, inward, layer_vel in inflow:
+                plane = [slice(None)] * 3
+                plane[d] = end
+                plane = tuple(plane)
+                normal = layer_vel[c][m][tuple(0 if k == d else slice(None) for k in range(3))]
+                e[plane] = np.where(inward * normal > 0.0, 0.0, e[plane])
+        field.add_curl(self._edge_emfs, scale)
 
     def v0(self, axis_point: np.ndarray) -> np.ndarray:
         """v0 at the cell centres (a copy), (3, nx, ny, nz)."""
@@ -423,13 +418,11 @@ class PerturbationResponse:
 
     def add(self, delta, a, b, u_prime, side, trial) -> None:
         """delta: the cell field, or the solver's face field (transport_scheme 'staggered')."""
-        e = a if side == "before" else b
-        p = self.axis_point(e)
+        p = self.axis_point(a if side == "before" else b)
         if isinstance(delta, np.ndarray):
             self.reference.add_source(delta, b - a, u_prime, p)
         else:
-            carrier = u_prime + self.background(self.t + e) + self.uniform
-            self.reference.add_source_staggered(delta, b - a, u_prime, p, carrier)
+            self.reference.add_source_staggered(delta, b - a, u_prime, p, self.uniform)
 
 
 def core_centre(omega_axial: np.ndarray, ys: np.ndarray, zs: np.ndarray, h: float, guess,

@@ -28,6 +28,22 @@ from components.vtm import _staggered_kernels as kernels
 from components.vtm.grid import Grid
 
 
+def edge_shapes(shape) -> list[tuple[int, int, int]]:
+    """Shapes of the arrays on the cell edges along x, y and z of a grid of ``shape`` cells:
+    (nx, ny + 1, nz + 1), (nx + 1, ny, nz + 1), (nx + 1, ny + 1, nz)."""
+    nx, ny, nz = shape
+    return [(nx, ny + 1, nz + 1), (nx + 1, ny, nz + 1), (nx + 1, ny + 1, nz)]
+
+
+def edge_velocities(vel: np.ndarray) -> list[np.ndarray]:
+    """The edge velocities of the cell velocity vel (3, nx, ny, nz), by edge direction c: the
+    two components c + 1 and c + 2 (mod 3) on the edges along c, (2, *edge_shapes[c]); each
+    the mean of the four cell values around the edge (_staggered_kernels.edge_velocity)."""
+    out = [np.empty((2, *s)) for s in edge_shapes(vel.shape[1:])]
+    kernels.edge_velocity(np.ascontiguousarray(vel, dtype=np.float64), out[2], out[0], out[1])
+    return out
+
+
 class StaggeredVorticity:
     """omega on the faces of ``grid``'s cells (module docstring)."""
 
@@ -38,6 +54,7 @@ class StaggeredVorticity:
                       np.zeros((nx, ny, nz + 1))]
         self._work = None     # ``_buffers``
         self._stages = None   # Heun's stages of ``step``: k1, k2, the start
+        self._curl = None     # ``add_curl``'s rates
 
     # -- what the rest of W sees ------------------------------------------------------------
     def cells(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -50,6 +67,21 @@ class StaggeredVorticity:
         np.add(wz[:, :, 1:], wz[:, :, :-1], out=out[2])
         out *= 0.5
         return out
+
+    def set_curl(self, potential) -> None:
+        """faces = the compact curl of the edge arrays ``potential`` (A_x, A_y, A_z of
+        edge_shapes), which has no compact divergence (a vector potential's line averages
+        give the exact face averages of curl A)."""
+        kernels.curl_rate(*potential, self.grid.h, *self.faces)
+
+    def add_curl(self, emfs, scale: float) -> None:
+        """faces += scale * the compact curl of the edge arrays ``emfs`` (edge_shapes): a
+        source that leaves the compact divergence as it was."""
+        if self._curl is None:
+            self._curl = [np.empty_like(f) for f in self.faces]
+        kernels.curl_rate(*emfs, self.grid.h, *self._curl)
+        for f, q in zip(self.faces, self._curl):
+            f += scale * q
 
     def divergence(self) -> np.ndarray:
         """Compact divergence at the cell centres (nx, ny, nz)."""
@@ -88,10 +120,10 @@ class StaggeredVorticity:
             nx, ny, nz = self.grid.shape
             ghosted = [np.empty((nx + 1, ny + 4, nz + 4)), np.empty((nx + 4, ny + 1, nz + 4)),
                        np.empty((nx + 4, ny + 4, nz + 1))]
-            edge_vel = [np.empty((2, nx + 1, ny + 1, nz)), np.empty((2, nx, ny + 1, nz + 1)),
-                        np.empty((2, nx + 1, ny, nz + 1))]
-            emfs = [np.empty((nx, ny + 1, nz + 1)), np.empty((nx + 1, ny, nz + 1)),
-                    np.empty((nx + 1, ny + 1, nz))]
+            ex, ey, ez = edge_shapes(self.grid.shape)
+            # in edge_velocity's argument order: z-, x-, y-edges
+            edge_vel = [np.empty((2, *ez)), np.empty((2, *ex)), np.empty((2, *ey))]
+            emfs = [np.empty(s) for s in (ex, ey, ez)]
             self._work = ghosted, edge_vel, emfs
         return self._work
 
