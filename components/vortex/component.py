@@ -116,15 +116,18 @@ class VortexConfig(ExchangeLatticeConfig):
                                  "solve on the grid coarsened by 2; docs/wake_velocity.md)",
                                  choices=METHODS)
     stretching: str = param("gradient", "", "stretching term of the perturbation's "
-                            "transport, as W's (components/vtm/solver.py; the choice measured "
-                            "in docs/vortex.md)", choices=STRETCHING)
-    transport_scheme: str = param("waf", "", "transport of delta, as W's "
-                                  "(components/vtm/solver.py): 'waf' (cell-centred split WAF "
-                                  "advection with the stretching term around it) or 'staggered' "
-                                  "(face-centred delta, constrained transport, the source Q as "
-                                  "the edge EMF u' x omega0, so delta stays solenoidal; ignores "
-                                  "'stretching'; docs/vortex.md 'Staggered delta')",
-                                  choices=("waf", "staggered"))
+                            "transport 'waf', as W's (components/vtm/solver.py; the choice "
+                            "measured in docs/vortex.md)", choices=STRETCHING)
+    # staggered since session 20: bounded where WAF's delta burst (hover, negative sense), the
+    # Kelvin wave within 0.03 of theory (WAF 0.10-0.15 off), and second order in V's spacing
+    # at mu = 0.05 where WAF's thrust is first order (docs/vortex.md "Staggered delta")
+    transport_scheme: str = param("staggered", "", "transport of delta, as W's "
+                                  "(components/vtm/solver.py): 'staggered' (face-centred delta, "
+                                  "constrained transport, the source Q as the edge EMF "
+                                  "u' x omega0, so delta stays solenoidal; ignores "
+                                  "'stretching'; docs/vortex.md 'Staggered delta') or 'waf' "
+                                  "(cell-centred split WAF advection with the stretching term "
+                                  "around it)", choices=("waf", "staggered"))
     coupling: str = param("extrapolated", "", "second-order omega -> v coupling of a sub-step, "
                           "as W's (components/vtm/solver.py)", choices=COUPLINGS)
     core_window: float = param(2.0, "r_c", "radius of the core-centroid window, in core radii")
