@@ -276,8 +276,10 @@ def test_the_long_time_scenario_doubles_each_domain_on_the_paper_grid():
         (var, level, mu, sense) for var, level in (("W2_st", 0), ("W2_lowmu", 1))
         for mu in (0.0, 0.02) for sense in ("positive", "negative")}
     by = {c.axes["variant"]: c.resolved for c in s.cases if c.level == 0}
-    paper = {c.mu: c.resolved for c in load_scenario(ROOT / "scenarios" / "fig4.toml").cases
-             if c.level == 0 and c.sense == "positive"}
+    # the paper grid as it was run (V at 0.3 R): v_transport.toml, fig4's level 0 before
+    # session 20 put fig4's V at 0.15 R (test_scenario_files.py keeps the two equal otherwise)
+    paper = {c.mu: c.resolved for c in load_scenario(ROOT / "scenarios" / "v_transport.toml")
+             .cases if c.level == 0 and c.sense == "positive"}
     d1 = paper[0.05]["params"]
     per_case = ("mu", "sense")
     for comp in ("W", "V"):

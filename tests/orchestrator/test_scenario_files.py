@@ -97,10 +97,13 @@ FIGURE_FILES = ["fig2.toml", "fig3.toml", "fig4.toml", "fig4_steady.toml", "fig6
 
 @pytest.mark.parametrize("name", FIGURE_FILES)
 def test_figure_files_run_on_the_convergence_studys_h02_configuration(name):
-    """Every figure file's W, V and exchange lattice are those of the h0.2 variant of
+    """Every figure file's W and exchange lattice are those of the h0.2 variant of
     scenarios/convergence_quick.toml (docs/convergence.md: the grid the paper study uses), so
     the grid and domain differences that study measures are the figures' uncertainty; only the
-    times (72 steps: its h0.2_spr72 variant) and the figure's own settings differ."""
+    times (72 steps: its h0.2_spr72 variant) and the figure's own settings differ. V has that
+    variant's box at half its spacing, 0.15 R, in the figure files (v_transport.toml, at 0.3 R,
+    excepted): V's spacing alone moved level 0 at mu = 0.05 by 0.02-0.06 C_T* from 0.3 to
+    0.15 R (scenarios/v_transport_vh.toml, docs/vortex.md "Staggered delta")."""
     from orchestrator.sweep import load_scenario
 
     ref = next(c for c in load_scenario(SCENARIOS / "convergence_quick.toml").cases
@@ -110,22 +113,30 @@ def test_figure_files_run_on_the_convergence_studys_h02_configuration(name):
     keys = ("grid_h", "grid_x0", "grid_y0", "grid_z0", "grid_nx", "grid_ny", "grid_nz",
             "n_stations", "lattice_spacing", "lattice_origin_x", "lattice_origin_y",
             "lattice_origin_z", "lattice_nx", "lattice_ny", "lattice_nz")
+    v_refinement = 1 if name == "v_transport.toml" else 2
     for c in cases:
         for node, params in c.resolved["params"].items():
+            expected = dict(ref.resolved["params"][node])
+            if node == "V":
+                expected["grid_h"] /= v_refinement
+                for k in ("grid_nx", "grid_ny", "grid_nz"):
+                    expected[k] *= v_refinement
             same = [k for k in keys if k in params]
-            assert ({k: params[k] for k in same}
-                    == {k: ref.resolved["params"][node][k] for k in same}), (name, node)
+            assert {k: params[k] for k in same} == {k: expected[k] for k in same}, (name, node)
         assert c.resolved["time"]["steps_per_rev"] == 72
 
 
 def test_v_transport_is_fig4s_level_0_with_delta_on_the_staggered_transport():
     """v_transport.toml measures what the transport of V's perturbation changes in fig4.toml's
-    level 0: the same file but for the levels, V's transport_scheme and the description, so
-    its rows compare with fig4's level-0 rows case by case."""
+    level 0 as it was until session 20 (V at 0.3 R on WAF, V's default then): the same file
+    but for the levels, V's transport_scheme and spacing, and the description, so its rows
+    compare with that fig4's level-0 rows case by case."""
     fig4, other = (tomllib.loads((SCENARIOS / n).read_text())
                    for n in ("fig4.toml", "v_transport.toml"))
     assert other["vortex"].pop("transport_scheme") == "staggered"
+    # fig4's V: the default transport (staggered since session 20) at half the spacing
     assert "transport_scheme" not in fig4["vortex"]
+    assert (fig4["vortex"].pop("grid_h"), other["vortex"].pop("grid_h")) == (0.15, 0.3)
     assert (fig4["cases"].pop("levels"), other["cases"].pop("levels")) == ([0, 1], [0])
     assert fig4.pop("description") != other.pop("description")
     assert fig4 == other
@@ -134,6 +145,7 @@ def test_v_transport_is_fig4s_level_0_with_delta_on_the_staggered_transport():
     variants = {v.pop("name"): v for v in vh.pop("variants")}
     assert vh["cases"].pop("mu") == [0.0, 0.05] and vh["cases"].pop("levels") == [0]
     assert vh["vortex"].pop("transport_scheme") == "staggered"
+    assert vh["vortex"].pop("grid_h") == 0.3
     other["cases"].pop("mu")
     vh.pop("description")
     assert vh == other
@@ -147,6 +159,9 @@ def test_v_transport_is_fig4s_level_0_with_delta_on_the_staggered_transport():
         assert v.pop("vortex.grid_h") == 0.1
         assert v.pop("cases.mu") == [0.0, 0.05]
         assert v.pop("vortex.transport_scheme", None) == scheme and not v
+    # and to 0.1 R at mu 0.075 and 0.1 on the staggered transport
+    v = variants.pop("Vh0.1_mid")
+    assert v == {"cases.mu": [0.075, 0.1], "vortex.grid_h": 0.1}
     assert not variants
 
 

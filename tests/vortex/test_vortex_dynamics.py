@@ -170,8 +170,10 @@ def test_bent_free_vortex_rotates_as_a_kelvin_wave():
     #     O((k a)^2) term is extrapolated out, and that term the same at every spacing: the
     #     cell scheme's shift is its error of the core's response (2.7 cells per r0), which
     #     happens to cancel most of the O((k a)^2) term in (a).
-    rate1, k1, gamma, amp1 = _kelvin_wave_rate(0.25, 100.0)
-    rate2, k2, _, amp2 = _kelvin_wave_rate(0.5, 50.0)
+    # On the cell transport (V's default until session 20); test_vortex_staggered.py runs the
+    # default's Kelvin wave.
+    rate1, k1, gamma, amp1 = _kelvin_wave_rate(0.25, 100.0, transport_scheme="waf")
+    rate2, k2, _, amp2 = _kelvin_wave_rate(0.5, 50.0, transport_scheme="waf")
     bracket1 = 4.0 * np.pi * rate1 / (gamma * k1 ** 2)
     bracket2 = 4.0 * np.pi * rate2 / (gamma * k2 ** 2)
     c1, c2 = bracket1 - np.log(2.0 / 0.25), bracket2 - np.log(2.0 / 0.5)

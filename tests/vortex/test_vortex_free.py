@@ -321,22 +321,35 @@ def test_vortex_leaving_the_grid_is_an_error_naming_the_position():
 
 def test_free_core_reaching_the_grid_edge_is_an_error_naming_the_position():
     # With the 'fixed' reference the vortex outside V's grid stays put and a cross-flow moves
-    # the core inside it: u_y = 0.05 carries the core at the stations sideways at most at u_y
-    # (its bent shape's own induction and the held ends slow it). The first step that takes
-    # a station's core past the core window's limit, 2.4 - 2 r_c = 1.503 R from the middle,
-    # is refused, naming where it went: within one step's motion (u_y dt = 0.05) of the limit.
-    # Before 2026-12-24 it went on to the face and its centroid became NaN (measured at
-    # mu = 0.02 in the paper box, docs/vortex.md "The free core at the grid's edge").
+    # the core inside it: u_y = 0.05 carries the core at the stations sideways, the held ends
+    # slow it, and once the bend has moved in z its own induction adds a sideways part: in the
+    # local induction approximation (Saffman, Vortex Dynamics, sec. 11.1) a speed
+    # (Gamma(l) / 4 pi) ln(l / r_c) |z''| with l the stations' spacing (Gamma(l) of the
+    # McCormick core grows like ln r, so the circulation within the bend's scale). On the
+    # staggered transport the middle station's core moves at up to 0.0527 (5 % above u_y) at
+    # t = 18-20, where z'' = 0.077 / R gives 0.0029 (5.8 %); it is 0.37 % ahead of u_y t at
+    # t = 22; on WAF at most u_y t (ratio 0.985). So the bound is u_y t plus that speed summed
+    # over the steps. The first step that takes a station's core past the core window's limit,
+    # 2.4 - 2 r_c = 1.503 R from the middle, is refused, naming where it went: within one
+    # step's motion (u_y dt = 0.05) of the limit. Before 2026-12-24 it went on to the face and
+    # its centroid became NaN (measured at mu = 0.02 in the paper box, docs/vortex.md "The free
+    # core at the grid's edge").
     comp = _cross_flow_component([0.0, 0.05, 0.0], reference_motion="fixed")
     limit = 2.4 - comp.config.core_window * comp.config.rc
+    spacing = 1.2   # the three stations x = -1.2, 0, 1.2 of the 4.8 R grid
+    induction = (float(comp.profile.circulation(spacing)) / (4.0 * np.pi)
+                 * np.log(spacing / comp.config.rc))
+    ahead = 0.0
     with pytest.raises(ComponentError, match=r"the free core has moved to y = .*grid_ny") as err:
         for n in range(60):
             comp.do_step(float(n), 1.0)
+            z = comp.outputs["core_z"]
+            ahead += induction * abs(z[0] - 2.0 * z[1] + z[2]) / spacing ** 2
             assert np.all(np.abs(comp.outputs["core_y"]) <= limit)
-            assert np.all(comp.outputs["core_y"] <= 0.05 * (n + 1) + 1e-9)
+            assert np.all(comp.outputs["core_y"] <= 0.05 * (n + 1) + ahead + 1e-9)
     y = float(re.search(r"moved to y = ([-\d.e]+) R", str(err.value)).group(1))
     assert limit < y < limit + 0.05
-    assert 30 < comp.t < 60    # at most u_y t: not before t = 30; measured t = 34, x = -1.2
+    assert 30 < comp.t < 60    # about u_y t: not before t = 30; measured t = 31 (WAF 34), x = -1.2
 
 
 def test_a_step_needing_too_many_sub_steps_says_where_delta_peaks():
@@ -348,7 +361,10 @@ def test_a_step_needing_too_many_sub_steps_says_where_delta_peaks():
     # neighbours, so a step of dt = 1 at h = 0.15 needs more than 64 sub-steps. The error
     # names the cell's centre, the ratio to the core's peak, and that delta is what grows;
     # with delta = 0 and a huge external velocity it says the velocity comes from outside.
-    comp = _cross_flow_component([0.0, 0.0, 0.0], reference_motion="fixed")
+    # On the cell transport, where delta is the state (on the staggered one it is the face
+    # field's image); the second half runs on the default.
+    comp = _cross_flow_component([0.0, 0.0, 0.0], reference_motion="fixed",
+                                 transport_scheme="waf")
     comp.steady_shortcut = False
     i, j, k = 10, 20, 5
     comp.delta[2, i, j, k] = 1000.0
