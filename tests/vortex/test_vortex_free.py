@@ -165,9 +165,12 @@ def test_uniform_cross_flow_with_a_fixed_reference_moves_the_core_through_delta(
     # tests the solver that carries every non-uniform displacement. Exact: omega0(x - u t),
     # u = (0, 0, 0.02), but the vortex outside the grid is not displaced, which bends the core
     # sideways at a rate growing like t (docs/vortex.md); short run, t = 2. Measured at the
-    # middle station x = 0: z 0.0395 (-1.2 %), y 0.00046 (1.1 % of u t).
+    # middle station x = 0: z 0.0395 (-1.2 %), y 0.00046 (1.1 % of u t). On the cell transport
+    # (the far-field bound below is WAF's TVD property); the default staggered transport:
+    # test_vortex_staggered.py.
     u_perp, t_end = 0.02, 2.0
-    comp = _cross_flow_component([0.0, 0.0, u_perp], reference_motion="fixed")
+    comp = _cross_flow_component([0.0, 0.0, u_perp], reference_motion="fixed",
+                                 transport_scheme="waf")
     comp.do_step(0.0, t_end)
     mid = int(np.argmin(np.abs(comp.stations)))
     assert comp.station_axis == 0 and comp.stations[mid] == pytest.approx(0.0, abs=1e-12)
@@ -291,9 +294,10 @@ def test_a_free_vortex_in_a_steady_decaying_flow_comes_to_rest():
     vortex's own induced velocity, which also bends it sideways (measured here: y = 0.014,
     0.016, 0.008 R at the stations, 15 to 50 % of z), and the pull of the undisplaced vortex
     beyond the downstream face: measured z within -10, -8 and +1 % of the theory; tolerance
-    15 %."""
+    15 %. On the cell transport, whose numbers these are; the default staggered transport:
+    test_vortex_staggered.py (-10, -9, -11 %)."""
     assert VortexConfig().reference_motion == "fixed"
-    z48, z72, theory, comp = _decaying_upwash_run("fixed", 72.0)
+    z48, z72, theory, comp = _decaying_upwash_run("fixed", 72.0, transport_scheme="waf")
     assert np.all(comp.axis_point(comp.t) == comp.axis_point0 + comp.drift * comp.t)
     np.testing.assert_allclose(z72, theory, rtol=0.15)
     # steady from two crossings on: measured changes of 1e-4 R over the last 24 time units,
@@ -301,7 +305,7 @@ def test_a_free_vortex_in_a_steady_decaying_flow_comes_to_rest():
     assert np.max(np.abs(z72 - z48)) < 0.002
     # 'upstream': the reference rises at the upstream end's (constant) upwash, and every
     # station with it: no steady state
-    z48u, z72u, _, up = _decaying_upwash_run("upstream", 72.0)
+    z48u, z72u, _, up = _decaying_upwash_run("upstream", 72.0, transport_scheme="waf")
     u_ref = up.reference_velocity(up._external_on_grid())
     assert 0.0015 < u_ref[2] < 0.0019    # w at the last two cells, x = 2.175 and 2.325
     np.testing.assert_allclose(up.axis_point(up.t)[2], u_ref[2] * up.t, rtol=1e-9)

@@ -3,7 +3,9 @@ faces, carried by constrained transport, with the source Q of Eq. (P) applied as
 of the edge EMF u' x omega0 (components/vortex/perturbation.py, ReferenceVortex.
 add_source_staggered). The same physics checks as the cell scheme's (tests/vortex/
 test_vortex_free.py, test_vortex_dynamics.py), each against its theory, and what the face field
-adds: delta keeps no compact divergence, and the state restores bit for bit."""
+adds: delta keeps no compact divergence, and the state restores bit for bit. The staggered
+transport is V's default since session 20; the cell scheme's own tests ask for
+transport_scheme = "waf", and STAGGERED below keeps these explicit."""
 
 from __future__ import annotations
 
