@@ -58,7 +58,8 @@ def test_components_are_configurations_of_the_one_solver():
     # scheme has no separate stretching term: its curl form holds it); neither projects
     assert (ow.stretching, ow.coupling) == (ov.stretching, ov.coupling) == ("gradient",
                                                                             "extrapolated")
-    assert ow.scheme == "staggered" and ov.scheme == "waf"
+    # and one transport: the staggered constrained transport (V's default since session 20)
+    assert ow.scheme == ov.scheme == "staggered"
     assert ow.source == "deposit:staggered" and ov.source == "perturbation"
     assert ov.project_interval == 0.0 and ow.project_interval == 0.0
     # W moves its wake with the second-order curl (face velocities of zero discrete
