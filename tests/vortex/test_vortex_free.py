@@ -340,7 +340,8 @@ def test_free_core_reaching_the_grid_edge_is_an_error_naming_the_position():
     # core at the grid's edge").
     comp = _cross_flow_component([0.0, 0.05, 0.0], reference_motion="fixed")
     limit = 2.4 - comp.config.core_window * comp.config.rc
-    spacing = 1.2   # the three stations x = -1.2, 0, 1.2 of the 4.8 R grid
+    spacing = float(np.diff(comp.stations)[0])   # x = -1.2, 0, 1.2 on the 4.8 R grid
+    assert np.allclose(np.diff(comp.stations), spacing) and len(comp.stations) == 3
     induction = (float(comp.profile.circulation(spacing)) / (4.0 * np.pi)
                  * np.log(spacing / comp.config.rc))
     ahead = 0.0
